@@ -1,0 +1,159 @@
+#include "algorithms/synth/synth.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include <fmt/format.h>
+
+namespace adequa::synth {
+
+Graph make_synthetic_graph(const SynthOptions& o) {
+  std::mt19937_64 rng(o.seed);
+  auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  auto pick = [&](std::size_t n) { return std::size_t(std::uniform_int_distribution<std::size_t>(0, n - 1)(rng)); };
+  Graph g;
+  g.name = fmt::format("synth-{}-{}", o.blocks, o.seed);
+  int layers = std::max(1, int(std::lround(std::sqrt(double(o.blocks)))));
+  std::vector<int> layer_of(std::size_t(o.blocks));
+  for (int i = 0; i < o.blocks; ++i) layer_of[std::size_t(i)] = std::min(layers - 1, i * layers / std::max(1, o.blocks));
+  for (int i = 0; i < o.blocks; ++i) {
+    BlockSpec b;
+    b.id = fmt::format("B{}", i);
+    b.group = fmt::format("layer {}", layer_of[std::size_t(i)]);
+    b.kinds = {"cpu", "cpu_pool"};
+    b.params = {{"flops", std::uint64_t(uni(0.05, o.max_mflop) * 1e6)},
+                {"stream_bytes", std::uint64_t(uni(0.0, o.max_stream_mib) * double(1 << 20))}};
+    g.add_block(b);
+  }
+  for (int i = 0; i < o.blocks; ++i) {
+    int li = layer_of[std::size_t(i)];
+    if (li == 0) continue;
+    std::vector<int> earlier;
+    for (int j = 0; j < i; ++j)
+      if (layer_of[std::size_t(j)] < li) earlier.push_back(j);
+    int fan = 1 + int(pick(std::size_t(std::min<int>(o.max_fan_in, int(earlier.size())))));
+    std::shuffle(earlier.begin(), earlier.end(), rng);
+    // Keep the graph layered: the first producer comes from the layer just before.
+    std::stable_partition(earlier.begin(), earlier.end(), [&](int j) { return layer_of[std::size_t(j)] == li - 1; });
+    for (int k = 0; k < fan; ++k) {
+      int j = earlier[std::size_t(k)];
+      std::uint64_t bytes = 64 + std::uint64_t(uni(0, double(o.max_edge_bytes)));
+      bytes -= bytes % 8;
+      g.connect(g.blocks[std::size_t(j)].id, "out", g.blocks[std::size_t(i)].id, fmt::format("in{}", k), bytes);
+    }
+  }
+  g.validate(g.name);
+  return g;
+}
+
+double burn_flops(std::uint64_t flops, double seed) {
+  // Eight independent accumulators so the loop runs at the FMA throughput, not its latency.
+  double a[8];
+  for (int k = 0; k < 8; ++k) a[k] = seed + 0.1 * k;
+  const double m = 0.999999, c = 1e-7;
+  std::uint64_t iters = flops / 16;  // 8 accumulators × 2 flops
+  for (std::uint64_t i = 0; i < iters; ++i)
+    for (int k = 0; k < 8; ++k) a[k] = a[k] * m + c;
+  double s = 0;
+  for (double x : a) s += x;
+  return s;
+}
+
+std::uint64_t stream_bytes(const std::uint8_t* data, std::size_t bytes) {
+  std::uint64_t acc = 0;
+  std::size_t words = bytes / 8;
+  const std::uint64_t* w = reinterpret_cast<const std::uint64_t*>(data);
+  for (std::size_t i = 0; i < words; ++i) acc += w[i];
+  return acc;
+}
+
+namespace {
+
+std::uint64_t mix(std::uint64_t h, std::uint64_t v) {
+  h ^= v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+  return h;
+}
+
+class SynthBlock final : public BlockImpl {
+ public:
+  SynthBlock(const BlockSpec& spec, std::uint64_t seed, const std::vector<std::pair<std::string, std::uint64_t>>& outs)
+      : outputs_(outs), seed_(seed) {
+    flops_ = spec.params.value("flops", std::uint64_t(0));
+    stream_ = spec.params.value("stream_bytes", std::uint64_t(0));
+    memory_.assign(std::size_t(stream_ + 8), std::uint8_t(seed & 0xff));
+  }
+  void process(BlockContext& ctx) override {
+    // Fold the inputs into a digest so outputs depend on data, not on where blocks ran.
+    std::uint64_t h = mix(seed_, std::uint64_t(ctx.frame()));
+    for (const auto& in : ctx.inputs()) {
+      const Buffer& b = *in.buffer;
+      auto words = b.view<std::uint64_t>();
+      h = mix(h, b.bytes);
+      if (!words.empty()) h = mix(mix(h, words.front()), words.back());
+    }
+    ThreadPool* pool = ctx.pool();
+    if (pool && pool->size() > 1) {
+      std::vector<std::uint64_t> part(std::size_t(pool->size()), 0);
+      pool->parallel_for(std::size_t(pool->size()), [&](std::size_t b, std::size_t e, int) {
+        for (std::size_t k = b; k < e; ++k) {
+          std::size_t n = std::size_t(pool->size());
+          std::size_t lo = stream_ / 8 * k / n * 8, hi = stream_ / 8 * (k + 1) / n * 8;
+          double r = burn_flops(flops_ / n, 1.0);
+          part[k] = stream_bytes(memory_.data() + lo, hi - lo) + (r > 1e300 ? 1 : 0);
+        }
+      });
+      for (auto p : part) sink_ += p;
+    } else {
+      double r = burn_flops(flops_, 1.0);
+      sink_ += stream_bytes(memory_.data(), std::size_t(stream_)) + (r > 1e300 ? 1 : 0);
+    }
+    for (const auto& [port, bytes] : outputs_) {
+      Buffer& out = ctx.output(port, bytes);
+      auto words = out.view_mut<std::uint64_t>();
+      std::uint64_t v = mix(h, std::hash<std::string>{}(port));
+      // Only the first and last words carry the digest; the rest is a cheap deterministic fill.
+      if (!words.empty()) {
+        std::fill(words.begin(), words.end(), v);
+        words.back() = mix(v, 1);
+      }
+    }
+  }
+
+ private:
+  std::vector<std::pair<std::string, std::uint64_t>> outputs_;
+  std::uint64_t seed_, flops_ = 0, stream_ = 0, sink_ = 0;
+  std::vector<std::uint8_t> memory_;
+};
+
+}  // namespace
+
+SynthAlgorithm::SynthAlgorithm(Graph g) : graph_(std::move(g)) { graph_.validate(graph_.name.empty() ? "graph" : graph_.name); }
+
+std::unique_ptr<BlockImpl> SynthAlgorithm::make_block(const BlockSpec& block, Unit& unit) {
+  if (unit.kind() != "cpu" && unit.kind() != "cpu_pool") return nullptr;
+  std::vector<std::pair<std::string, std::uint64_t>> outs;
+  for (const auto& e : graph_.edges)
+    if (e.from == block.id) {
+      bool seen = false;
+      for (auto& [p, b] : outs)
+        if (p == e.port) {
+          b = std::max(b, e.bytes);
+          seen = true;
+        }
+      if (!seen) outs.emplace_back(e.port, e.bytes);
+    }
+  return std::make_unique<SynthBlock>(block, std::hash<std::string>{}(block.id), outs);
+}
+
+json SynthAlgorithm::summary() const {
+  std::uint64_t flops = 0, stream = 0;
+  for (const auto& b : graph_.blocks) {
+    flops += b.params.value("flops", std::uint64_t(0));
+    stream += b.params.value("stream_bytes", std::uint64_t(0));
+  }
+  return {{"blocks", graph_.blocks.size()}, {"flops_per_frame", flops}, {"stream_bytes_per_frame", stream}};
+}
+
+}  // namespace adequa::synth

@@ -1,0 +1,46 @@
+#pragma once
+// The synthetic workload: random layered DAGs whose blocks do calibrated work — a fixed number
+// of floating-point operations and a fixed number of bytes streamed from memory — and emit their
+// declared edge sizes. It is the executor's first client and the partitioner's test material.
+#include <cstdint>
+#include <memory>
+
+#include "harness/exec/algorithm.hpp"
+
+namespace adequa::synth {
+
+struct SynthOptions {
+  int blocks = 8;
+  std::uint64_t seed = 1;
+  double max_mflop = 2.0;        // per block per frame, drawn in [0.05, max] × 1e6 flops
+  double max_stream_mib = 4.0;   // bytes streamed per block per frame, drawn in [0, max] MiB
+  std::uint64_t max_edge_bytes = 1 << 20;
+  int max_fan_in = 3;
+};
+
+// A random layered DAG: about sqrt(N) layers, every block of layer k > 0 fed by 1..max_fan_in
+// blocks of earlier layers. Block params: {"flops": n, "stream_bytes": n}; kinds cpu and cpu_pool.
+// Deterministic for a seed.
+Graph make_synthetic_graph(const SynthOptions& o);
+
+// Runs any graph whose blocks carry "flops" / "stream_bytes" params (missing = 0). Outputs are a
+// deterministic function of the inputs, block id and frame, so every mapping gives the same
+// bytes; checksum() folds the last frame's outputs of every run.
+class SynthAlgorithm final : public Algorithm {
+ public:
+  explicit SynthAlgorithm(Graph g);
+  const Graph& graph() const override { return graph_; }
+  std::int64_t frames_available() const override { return -1; }
+  std::unique_ptr<BlockImpl> make_block(const BlockSpec& block, Unit& unit) override;
+  json summary() const override;
+
+ private:
+  Graph graph_;
+};
+
+// Flat kernels, exposed for the benchmark: 2·n flops of fused multiply-add on a small register
+// set, and a streaming read of `bytes` from a buffer of that size.
+double burn_flops(std::uint64_t flops, double seed);
+std::uint64_t stream_bytes(const std::uint8_t* data, std::size_t bytes);
+
+}  // namespace adequa::synth

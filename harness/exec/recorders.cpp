@@ -1,0 +1,206 @@
+#include "harness/exec/recorders.hpp"
+
+#include <fmt/format.h>
+
+#include "harness/util/fs.hpp"
+
+namespace adequa {
+
+// ---- CSV --------------------------------------------------------------------------------
+
+CsvRecorder::CsvRecorder(std::filesystem::path dir) : dir_(std::move(dir)) {}
+
+const char* CsvRecorder::header() { return "run,frame,block,unit,start_ns,end_ns,bytes,device_ns\n"; }
+
+void CsvRecorder::on_run_begin(int) {
+  std::lock_guard lk(mu_);
+  current_.clear();
+}
+
+void CsvRecorder::on_block_end(const BlockEvent& e) {
+  if (e.warmup) return;
+  std::lock_guard lk(mu_);
+  fmt::format_to(std::back_inserter(current_), "{},{},{},{},{},{},,{}\n", e.run, e.frame, e.block->id, e.unit->id(), e.start_ns,
+                 e.end_ns, e.device_ns >= 0 ? std::to_string(e.device_ns) : std::string());
+}
+
+void CsvRecorder::on_transfer_end(const TransferEvent& e) {
+  if (e.warmup) return;
+  std::lock_guard lk(mu_);
+  fmt::format_to(std::back_inserter(current_), "{},{},{},{}->{},{},{},{},\n", e.run, e.frame, e.label(), e.from_space, e.to_space,
+                 e.start_ns, e.end_ns, e.bytes);
+}
+
+void CsvRecorder::on_run_end(const RunInfo& info) {
+  std::lock_guard lk(mu_);
+  if (info.complete) {
+    complete_ += current_;
+    write_file_atomic(dir_ / "records.csv", std::string(header()) + complete_);
+  } else {
+    write_file_atomic(dir_ / "records.partial.csv",
+                      fmt::format("# partial: run {} interrupted after {} of {} frames; not in records.csv\n", info.run,
+                                  info.frames_done, info.frames_planned) +
+                          header() + current_);
+  }
+  current_.clear();
+}
+
+// ---- statistics ---------------------------------------------------------------------------
+
+void StatsRecorder::on_run_begin(int) {
+  std::lock_guard lk(mu_);
+  run_blocks_.clear();
+  run_xfers_.clear();
+  run_frames_.clear();
+  run_frame_ms_.clear();
+  run_frame_span_ms_.clear();
+}
+
+void StatsRecorder::on_block_end(const BlockEvent& e) {
+  if (e.warmup) return;
+  std::lock_guard lk(mu_);
+  auto& s = run_blocks_[e.block->id];
+  s.unit = e.unit->id();
+  s.kind = e.unit->kind();
+  s.group = e.block->group;
+  double ms = double(e.end_ns - e.start_ns) * 1e-6;
+  s.ms.push_back(ms);
+  if (e.device_ns >= 0) s.device_ms.push_back(double(e.device_ns) * 1e-6);
+  auto& fa = run_frames_[e.frame];
+  fa.busy_ms += ms;
+  if (fa.first < 0 || e.start_ns < fa.first) fa.first = e.start_ns;
+  fa.last = std::max(fa.last, e.end_ns);
+}
+
+void StatsRecorder::on_transfer_end(const TransferEvent& e) {
+  if (e.warmup) return;
+  std::lock_guard lk(mu_);
+  auto& s = run_xfers_[e.label()];
+  double ms = double(e.end_ns - e.start_ns) * 1e-6;
+  s.ms.push_back(ms);
+  s.bytes.push_back(double(e.bytes));
+  auto& fa = run_frames_[e.frame];
+  fa.busy_ms += ms;
+  if (fa.first < 0 || e.start_ns < fa.first) fa.first = e.start_ns;
+  fa.last = std::max(fa.last, e.end_ns);
+}
+
+void StatsRecorder::on_frame_end(int, std::int64_t frame) {
+  std::lock_guard lk(mu_);
+  auto it = run_frames_.find(frame);
+  if (it == run_frames_.end()) return;
+  run_frame_ms_.push_back(it->second.busy_ms);
+  run_frame_span_ms_.push_back(double(it->second.last - it->second.first) * 1e-6);
+  run_frames_.erase(it);
+}
+
+void StatsRecorder::on_run_end(const RunInfo& info) {
+  std::lock_guard lk(mu_);
+  if (!info.complete) return;  // an interrupted run is reported, never averaged in
+  ++runs_counted_;
+  for (auto& [id, s] : run_blocks_) {
+    auto& d = blocks_[id];
+    d.unit = s.unit;
+    d.kind = s.kind;
+    d.group = s.group;
+    d.ms.insert(d.ms.end(), s.ms.begin(), s.ms.end());
+    d.device_ms.insert(d.device_ms.end(), s.device_ms.begin(), s.device_ms.end());
+  }
+  for (auto& [id, s] : run_xfers_) {
+    auto& d = xfers_[id];
+    d.ms.insert(d.ms.end(), s.ms.begin(), s.ms.end());
+    d.bytes.insert(d.bytes.end(), s.bytes.begin(), s.bytes.end());
+  }
+  frame_ms_.insert(frame_ms_.end(), run_frame_ms_.begin(), run_frame_ms_.end());
+  frame_span_ms_.insert(frame_span_ms_.end(), run_frame_span_ms_.begin(), run_frame_span_ms_.end());
+}
+
+json StatsRecorder::to_json() const {
+  std::lock_guard lk(mu_);
+  json j;
+  j["runs_counted"] = runs_counted_;
+  j["blocks"] = json::object();
+  for (const auto& [id, s] : blocks_) {
+    json b{{"unit", s.unit}, {"kind", s.kind}, {"group", s.group}, {"time_ms", adequa::to_json(compute_stats(s.ms))}};
+    if (!s.device_ms.empty()) b["device_ms"] = adequa::to_json(compute_stats(s.device_ms));
+    j["blocks"][id] = b;
+  }
+  j["transfers"] = json::object();
+  for (const auto& [id, s] : xfers_)
+    j["transfers"][id] = {{"time_ms", adequa::to_json(compute_stats(s.ms))}, {"bytes", adequa::to_json(compute_stats(s.bytes))}};
+  j["frame_ms"] = adequa::to_json(compute_stats(frame_ms_));
+  j["frame_span_ms"] = adequa::to_json(compute_stats(frame_span_ms_));
+  return j;
+}
+
+json StatsRecorder::profile_json() const {
+  std::lock_guard lk(mu_);
+  json j;
+  j["format"] = "adequa.profile/1";
+  j["blocks"] = json::object();
+  for (const auto& [id, s] : blocks_) {
+    SampleStats st = compute_stats(s.ms);
+    json t{{"mean", st.mean}, {"std", st.std}, {"n", st.n}, {"median", st.median}, {"p95", st.p95}, {"min", st.min}, {"max", st.max}};
+    json b;
+    b["group"] = s.group;
+    b["time_ms"][s.kind] = t;
+    j["blocks"][id] = b;
+  }
+  return j;
+}
+
+// ---- Chrome trace ----------------------------------------------------------------------------
+
+int TraceRecorder::track(const std::string& name) {
+  auto it = tracks_.find(name);
+  if (it != tracks_.end()) return it->second;
+  int id = int(track_names_.size()) + 1;
+  tracks_.emplace(name, id);
+  track_names_.push_back(name);
+  return id;
+}
+
+void TraceRecorder::on_block_end(const BlockEvent& e) {
+  std::lock_guard lk(mu_);
+  if (count_ >= max_events_) {
+    ++dropped_;
+    return;
+  }
+  int tid = track(e.unit->id());
+  fmt::format_to(std::back_inserter(events_),
+                 "{}{{\"name\":\"{}\",\"cat\":\"{}\",\"ph\":\"X\",\"pid\":1,\"tid\":{},\"ts\":{:.3f},\"dur\":{:.3f},"
+                 "\"args\":{{\"run\":{},\"frame\":{}}}}}",
+                 count_ ? ",\n" : "", e.block->id, e.warmup ? "warmup" : "block", tid, double(e.start_ns) * 1e-3,
+                 double(e.end_ns - e.start_ns) * 1e-3, e.run, e.frame);
+  ++count_;
+}
+
+void TraceRecorder::on_transfer_end(const TransferEvent& e) {
+  std::lock_guard lk(mu_);
+  if (count_ >= max_events_) {
+    ++dropped_;
+    return;
+  }
+  int tid = track("link " + e.from_space + "->" + e.to_space);
+  fmt::format_to(std::back_inserter(events_),
+                 "{}{{\"name\":\"{}\",\"cat\":\"transfer\",\"ph\":\"X\",\"pid\":1,\"tid\":{},\"ts\":{:.3f},\"dur\":{:.3f},"
+                 "\"args\":{{\"run\":{},\"frame\":{},\"bytes\":{}}}}}",
+                 count_ ? ",\n" : "", e.label(), tid, double(e.start_ns) * 1e-3, double(e.end_ns - e.start_ns) * 1e-3, e.run, e.frame,
+                 e.bytes);
+  ++count_;
+}
+
+void TraceRecorder::write(const std::filesystem::path& file) const {
+  std::string out = "{\"displayTimeUnit\":\"ms\",\"traceEvents\":[\n";
+  out += "{\"name\":\"process_name\",\"ph\":\"M\",\"pid\":1,\"tid\":0,\"args\":{\"name\":\"adequa\"}}";
+  for (std::size_t i = 0; i < track_names_.size(); ++i) {
+    out += fmt::format(",\n{{\"name\":\"thread_name\",\"ph\":\"M\",\"pid\":1,\"tid\":{},\"args\":{{\"name\":{}}}}}", i + 1,
+                       json(track_names_[i]).dump());
+    out += fmt::format(",\n{{\"name\":\"thread_sort_index\",\"ph\":\"M\",\"pid\":1,\"tid\":{},\"args\":{{\"sort_index\":{}}}}}", i + 1, i + 1);
+  }
+  if (!events_.empty()) out += ",\n" + events_;
+  out += "\n]}\n";
+  write_file_atomic(file, out);
+}
+
+}  // namespace adequa

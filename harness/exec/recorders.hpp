@@ -1,0 +1,92 @@
+#pragma once
+// The standard observers: the CSV recorder (records.csv), the statistics accumulator
+// (summary.json's per-block figures) and the Chrome trace writer (trace.json, one track per
+// unit). Warm-up frames are executed but not recorded. Only complete runs enter records.csv and
+// the statistics; an interrupted run's records go to records.partial.csv, marked as such.
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "harness/exec/observer.hpp"
+#include "harness/util/json.hpp"
+#include "harness/util/stats.hpp"
+
+namespace adequa {
+
+// records.csv columns: run,frame,block,unit,start_ns,end_ns,bytes,device_ns. Transfers are rows
+// whose block is "xfer:<from>-><to>:<block>.<port>" and unit "<from>-><to>", with bytes set.
+// The file is rewritten atomically after every complete run, so an interruption keeps every
+// completed run's rows.
+class CsvRecorder final : public Observer {
+ public:
+  explicit CsvRecorder(std::filesystem::path dir);
+  void on_run_begin(int run) override;
+  void on_run_end(const RunInfo& info) override;
+  void on_block_end(const BlockEvent& e) override;
+  void on_transfer_end(const TransferEvent& e) override;
+  static const char* header();
+
+ private:
+  std::filesystem::path dir_;
+  std::mutex mu_;
+  std::string complete_, current_;
+};
+
+class StatsRecorder final : public Observer {
+ public:
+  void on_run_begin(int run) override;
+  void on_run_end(const RunInfo& info) override;
+  void on_block_end(const BlockEvent& e) override;
+  void on_transfer_end(const TransferEvent& e) override;
+  void on_frame_end(int run, std::int64_t frame) override;
+
+  // {"blocks": {id: {"unit", "kind", "group", "time_ms": stats, "device_ms": stats?}},
+  //  "transfers": {label: {"bytes": stats, "time_ms": stats}},
+  //  "frame_ms": stats (sum of block and transfer times per frame),
+  //  "frame_span_ms": stats (first start to last end per frame), "runs_counted": n}
+  json to_json() const;
+  // Per block, per unit kind: the measured time as a Profile entry.
+  json profile_json() const;
+
+ private:
+  struct Series {
+    std::string unit, kind, group;
+    std::vector<double> ms, device_ms;
+  };
+  struct XferSeries {
+    std::vector<double> ms, bytes;
+  };
+  struct FrameAcc {
+    double busy_ms = 0;
+    std::int64_t first = -1, last = -1;
+  };
+  mutable std::mutex mu_;
+  std::map<std::string, Series> blocks_, run_blocks_;
+  std::map<std::string, XferSeries> xfers_, run_xfers_;
+  std::map<std::int64_t, FrameAcc> run_frames_;
+  std::vector<double> frame_ms_, frame_span_ms_, run_frame_ms_, run_frame_span_ms_;
+  int runs_counted_ = 0;
+};
+
+// Chrome trace JSON ("traceEvents", complete "X" events in µs; one thread per unit and one per
+// link, named by metadata events). Written by write(); opens in Perfetto and chrome://tracing.
+class TraceRecorder final : public Observer {
+ public:
+  explicit TraceRecorder(std::size_t max_events = 2'000'000) : max_events_(max_events) {}
+  void on_block_end(const BlockEvent& e) override;
+  void on_transfer_end(const TransferEvent& e) override;
+  void write(const std::filesystem::path& file) const;
+  std::size_t dropped() const { return dropped_; }
+
+ private:
+  int track(const std::string& name);
+  std::mutex mu_;
+  std::map<std::string, int> tracks_;
+  std::vector<std::string> track_names_;
+  std::string events_;
+  std::size_t count_ = 0, max_events_, dropped_ = 0;
+};
+
+}  // namespace adequa

@@ -1,0 +1,108 @@
+#include "harness/exec/session.hpp"
+
+#include <chrono>
+#include <ctime>
+#include <thread>
+
+#include <unistd.h>
+
+#include "harness/exec/recorders.hpp"
+#include "harness/util/error.hpp"
+#include "harness/util/fs.hpp"
+
+namespace adequa {
+
+Mapping mapping_for_mode(const std::string& mode, const Algorithm& algo, const Platform& platform) {
+  if (mode == "accel") {
+    auto m = algo.accel_mapping(platform);
+    if (!m) {
+      bool has_accel = false;
+      for (const auto& u : platform.units) has_accel |= u.kind != "cpu" && u.kind != "cpu_pool";
+      throw InputError("--mode accel",
+                       has_accel ? "an algorithm with no accelerator mapping for this platform"
+                                 : "a platform with no accelerator unit (in this build only cpu and cpu_pool units)",
+                       "an accelerator unit (e.g. kind opencl) that the algorithm's blocks implement");
+    }
+    return *m;
+  }
+  return mode_mapping(mode, algo.graph(), platform);
+}
+
+static std::string utc_now() {
+  std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+json run_session(Algorithm& algo, const Platform& platform, const Mapping& mapping, const SessionOptions& o) {
+  ensure_writable_dir(o.out);
+  std::int64_t avail = algo.frames_available();
+  ExecOptions eo = o.exec;
+  if (avail >= 0 && eo.frames + eo.warmup > avail) {
+    if (avail <= eo.warmup)
+      throw InputError("--frames", std::to_string(eo.frames) + " frames after " + std::to_string(eo.warmup) + " warm-up frames",
+                       "at most the " + std::to_string(avail) + " frames the dataset holds");
+    eo.frames = avail - eo.warmup;
+  }
+  const Graph& g = algo.graph();
+  Executor ex(g, platform, mapping, [&](const BlockSpec& b, Unit& u) { return algo.make_block(b, u); });
+  CsvRecorder csv(o.out);
+  StatsRecorder stats;
+  TraceRecorder trace;
+  ex.add_observer(&csv);
+  ex.add_observer(&stats);
+  if (o.trace) ex.add_observer(&trace);
+  for (Observer* x : o.extra) ex.add_observer(x);
+  ex.before_run = [&](int run) { algo.begin_run(run); };
+  ex.after_run = [&](const RunInfo& info) { algo.end_run(info.run, o.out, info.complete); };
+
+  auto t0 = std::chrono::steady_clock::now();
+  ExecOutcome outcome = ex.execute(eo);
+  double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  json s;
+  s["format"] = "adequa.run/1";
+  s["name"] = o.name;
+  s["mode"] = o.mode;
+  s["model"] = eo.model;
+  s["runs_requested"] = eo.runs;
+  s["frames"] = eo.frames;
+  s["warmup"] = eo.warmup;
+  if (eo.model == "async") s["depth"] = eo.depth;
+  s["platform"] = platform.name;
+  s["assignment"] = mapping.assignment;
+  s["runs"] = json::array();
+  int complete = 0;
+  for (const auto& r : outcome.runs) {
+    s["runs"].push_back({{"run", r.run}, {"status", r.complete ? "complete" : "partial"}, {"frames_done", r.frames_done},
+                         {"frames_planned", r.frames_planned}});
+    complete += r.complete ? 1 : 0;
+  }
+  s["runs_complete"] = complete;
+  s["interrupted"] = outcome.interrupted;
+  s["wall_s"] = wall_s;
+  s["machine"] = {{"host", host}, {"hardware_threads", std::thread::hardware_concurrency()}};
+  s["created"] = utc_now();
+  s["inputs"] = o.inputs;
+  s["stats"] = stats.to_json();
+  json algo_summary = algo.summary();
+  for (auto it = algo_summary.begin(); it != algo_summary.end(); ++it) s[it.key()] = it.value();
+  if (trace.dropped()) s["trace_events_dropped"] = trace.dropped();
+
+  json prof = stats.profile_json();
+  prof["meta"] = {{"source", "adequa run"}, {"name", o.name}, {"mode", o.mode}, {"model", eo.model}, {"runs", complete},
+                  {"frames", eo.frames}, {"machine", s["machine"]}, {"created", s["created"]}};
+  write_file_atomic(o.out / "graph.json", dump_pretty(g.to_json()));
+  write_file_atomic(o.out / "mapping.json", dump_pretty(mapping.to_json()));
+  write_file_atomic(o.out / "platform.json", dump_pretty(platform.to_json()));
+  write_file_atomic(o.out / "profile.json", dump_pretty(prof));
+  if (o.trace) trace.write(o.out / "trace.json");
+  write_file_atomic(o.out / "summary.json", dump_pretty(s));
+  if (outcome.interrupted) throw Interrupted();
+  return s;
+}
+
+}  // namespace adequa

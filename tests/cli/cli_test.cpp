@@ -1,0 +1,130 @@
+// The command as a user meets it: exit codes, messages, files written or not.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "harness/util/fs.hpp"
+#include "harness/util/json.hpp"
+
+namespace fs = std::filesystem;
+using adequa::json;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+fs::path tmp_root() {
+  static fs::path d = [] {
+    fs::path p = fs::temp_directory_path() / ("adequa_cli_" + std::to_string(::getpid()));
+    fs::remove_all(p);
+    fs::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+
+Result run_adequa(const std::string& args) {
+  fs::path out = tmp_root() / "stdout.txt", err = tmp_root() / "stderr.txt";
+  std::string cmd = std::string(ADEQUA_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  int rc = std::system(cmd.c_str());
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, adequa::read_text_file(out), adequa::read_text_file(err)};
+}
+
+fs::path write(const std::string& name, const std::string& content) {
+  fs::path p = tmp_root() / name;
+  std::ofstream(p) << content;
+  return p;
+}
+
+std::string graph_text() {
+  return R"({"format": "adequa.graph/1", "blocks": [
+    {"id": "A", "kinds": ["cpu"]}, {"id": "B", "kinds": ["cpu"]}],
+    "edges": [{"from": "A", "to": "B", "bytes": 64}]})";
+}
+
+}  // namespace
+
+TEST(Cli, HelpListsTheSubcommands) {
+  Result r = run_adequa("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* s : {"graph", "run"}) EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  EXPECT_EQ(run_adequa("run --help").code, 0);
+  EXPECT_EQ(run_adequa("graph synth --help").code, 0);
+}
+
+TEST(Cli, GraphSynthValidateDotRoundTrip) {
+  fs::path g = tmp_root() / "g.json";
+  ASSERT_EQ(run_adequa("graph synth --blocks 7 --seed 2 --out " + g.string()).code, 0);
+  Result v = run_adequa("graph validate " + g.string() + " --json");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_EQ(json::parse(v.out)["blocks"], 7);
+  Result same = run_adequa("graph synth --blocks 7 --seed 2");
+  EXPECT_EQ(same.out, adequa::read_text_file(g));  // deterministic, and stdout by default
+  fs::path m = write("m.json", R"({"format": "adequa.mapping/1", "assignment": {"B0": "cpu0", "B1": "pool0"}})");
+  Result dot = run_adequa("graph dot " + g.string() + " --mapping " + m.string());
+  EXPECT_EQ(dot.code, 0) << dot.err;
+  EXPECT_NE(dot.out.find("@pool0"), std::string::npos);
+}
+
+TEST(Cli, RunWritesResultsAndJson) {
+  fs::path g = tmp_root() / "g4.json", out = tmp_root() / "run4";
+  ASSERT_EQ(run_adequa("graph synth --blocks 4 --seed 5 --max-mflop 0.1 --max-stream-mib 0.1 --out " + g.string()).code, 0);
+  Result r = run_adequa("run --graph " + g.string() + " --mode multicore --runs 2 --frames 5 --json --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  json s = json::parse(r.out);
+  EXPECT_EQ(s["runs_complete"], 2);
+  EXPECT_EQ(s["assignment"]["B0"], "pool0");
+  for (const char* f : {"records.csv", "summary.json", "trace.json", "profile.json"}) EXPECT_TRUE(fs::exists(out / f)) << f;
+  Result a = run_adequa("run --graph " + g.string() + " --mode cpu --model async --depth 3 --frames 5 --quiet --out " + (tmp_root() / "run4a").string());
+  EXPECT_EQ(a.code, 0) << a.err;
+  EXPECT_NE(a.out.find("async model"), std::string::npos);
+}
+
+// Bad input: exit 2, one message naming file/key, nothing written.
+struct BadCase {
+  std::string name, args, message;
+};
+
+TEST(Cli, BadInputExitsTwoWithAClearMessageAndWritesNothing) {
+  fs::path good = write("good.json", graph_text());
+  fs::path invalid = write("invalid.json", "{\"format\": \"adequa.graph/1\",\n \"blocks\": [\n");
+  fs::path wrongfmt = write("wrongfmt.json", R"({"format": "adequa.profile/1", "blocks": [], "edges": []})");
+  fs::path missing = write("missing.json", R"({"format": "adequa.graph/1", "blocks": []})");
+  fs::path cyclic = write("cyclic.json", R"({"format": "adequa.graph/1", "blocks": [
+    {"id": "A", "kinds": ["cpu"]}, {"id": "B", "kinds": ["cpu"]}],
+    "edges": [{"from": "A", "to": "B", "bytes": 1}, {"from": "B", "to": "A", "bytes": 1}]})");
+  fs::path unknown_map = write("unknown_map.json", R"({"format": "adequa.mapping/1", "assignment": {"A": "cpu0", "B": "cpu0", "Q": "cpu0"}})");
+  fs::path kind_map = write("kind_map.json", R"({"format": "adequa.mapping/1", "assignment": {"A": "pool0", "B": "cpu0"}})");
+  fs::path afile = write("plainfile", "x");
+  fs::path out = tmp_root() / "never";
+  std::vector<BadCase> cases = {
+      {"invalid JSON", "graph validate " + invalid.string(), "invalid.json:3: found invalid JSON"},
+      {"wrong format", "graph validate " + wrongfmt.string(), "format: found string \"adequa.profile/1\", expected \"adequa.graph/1\""},
+      {"missing key", "graph validate " + missing.string(), "missing.json: edges: found no such key"},
+      {"cyclic graph", "graph validate " + cyclic.string(), "a cycle A -> B -> A"},
+      {"no such file", "graph validate " + (tmp_root() / "nope.json").string(), "nope.json: found no such file"},
+      {"unknown block in mapping", "run --graph " + good.string() + " --mapping " + unknown_map.string() + " --out " + out.string(),
+       "assignment.Q: found unknown block \"Q\""},
+      {"kind without implementation", "run --graph " + good.string() + " --mapping " + kind_map.string() + " --out " + out.string(),
+       "unit \"pool0\" of kind cpu_pool, which block A has no implementation for"},
+      {"missing dataset", "run --algorithm synth --dataset " + (tmp_root() / "nodata").string() + " --mode cpu --out " + out.string(),
+       "nodata: found no such file or folder"},
+      {"non-writable out", "run --graph " + good.string() + " --mode cpu --out " + (afile / "sub").string(), "plainfile/sub: found cannot create directory"},
+      {"no mode nor mapping", "run --graph " + good.string() + " --out " + out.string(), "neither --mapping nor --mode"},
+      {"unknown algorithm", "run --algorithm nosuch --mode cpu --out " + out.string(), "--algorithm: found \"nosuch\", expected one of:"},
+      {"bad frames", "run --graph " + good.string() + " --mode cpu --frames 0 --out " + out.string(), "--frames: found 0, expected at least 1 frame"},
+      {"unknown flag", "run --bogus", "bogus"},
+  };
+  for (const auto& c : cases) {
+    Result r = run_adequa(c.args);
+    EXPECT_EQ(r.code, 2) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_FALSE(fs::exists(out)) << c.name;
+  }
+}

@@ -119,7 +119,7 @@ target_link_libraries(adequa_partitioner INTERFACE adequa_callgrind adequa_cost 
 # the command: every harness/cli/*.cpp registers its own subcommands
 file(GLOB ADEQUA_CLI_SRCS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/harness/cli/*.cpp)
 if(ADEQUA_FOUNDATION_ONLY)
-  list(FILTER ADEQUA_CLI_SRCS INCLUDE REGEX "/(main|common|cmd_graph|cmd_run|alg_synth)\\.cpp$")
+  list(FILTER ADEQUA_CLI_SRCS INCLUDE REGEX "/(main|common|cmd_graph|cmd_run|cmd_units|alg_synth)\\.cpp$")
   add_executable(adequa ${ADEQUA_CLI_SRCS})
   target_link_libraries(adequa PRIVATE adequa_exec adequa_synth CLI11::CLI11)
 else()

@@ -1,5 +1,7 @@
 #include "algorithms/synth/synth.hpp"
 
+#include "algorithms/synth/synth_internal.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -22,7 +24,7 @@ Graph make_synthetic_graph(const SynthOptions& o) {
     BlockSpec b;
     b.id = fmt::format("B{}", i);
     b.group = fmt::format("layer {}", layer_of[std::size_t(i)]);
-    b.kinds = {"cpu", "cpu_pool"};
+    b.kinds = {"cpu", "cpu_pool", "opencl"};
     b.params = {{"flops", std::uint64_t(uni(0.05, o.max_mflop) * 1e6)},
                 {"stream_bytes", std::uint64_t(uni(0.0, o.max_stream_mib) * double(1 << 20))}};
     g.add_block(b);
@@ -71,22 +73,21 @@ std::uint64_t stream_bytes(const std::uint8_t* data, std::size_t bytes) {
 
 namespace {
 
-std::uint64_t mix(std::uint64_t h, std::uint64_t v) {
-  h ^= v + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
-  return h;
-}
+using synth::mix64;
+std::uint64_t mix(std::uint64_t h, std::uint64_t v) { return mix64(h, v); }
 
 class SynthBlock final : public BlockImpl {
  public:
-  SynthBlock(const BlockSpec& spec, std::uint64_t seed, const std::vector<std::pair<std::string, std::uint64_t>>& outs)
-      : outputs_(outs), seed_(seed) {
+  SynthBlock(const BlockSpec& spec, std::uint64_t seed, const std::vector<std::pair<std::string, std::uint64_t>>& outs,
+             std::atomic<std::uint64_t>* checksum)
+      : outputs_(outs), seed_(seed), checksum_(checksum) {
     flops_ = spec.params.value("flops", std::uint64_t(0));
     stream_ = spec.params.value("stream_bytes", std::uint64_t(0));
     memory_.assign(std::size_t(stream_ + 8), std::uint8_t(seed & 0xff));
   }
   void process(BlockContext& ctx) override {
     // Fold the inputs into a digest so outputs depend on data, not on where blocks ran.
-    std::uint64_t h = mix(seed_, std::uint64_t(ctx.frame()));
+    std::uint64_t h = digest_seed(seed_, ctx.frame());
     for (const auto& in : ctx.inputs()) {
       const Buffer& b = *in.buffer;
       auto words = b.view<std::uint64_t>();
@@ -109,6 +110,7 @@ class SynthBlock final : public BlockImpl {
       double r = burn_flops(flops_, 1.0);
       sink_ += stream_bytes(memory_.data(), std::size_t(stream_)) + (r > 1e300 ? 1 : 0);
     }
+    if (outputs_.empty()) checksum_->fetch_xor(mix(h, std::uint64_t(ctx.frame())));
     for (const auto& [port, bytes] : outputs_) {
       Buffer& out = ctx.output(port, bytes);
       auto words = out.view_mut<std::uint64_t>();
@@ -124,6 +126,7 @@ class SynthBlock final : public BlockImpl {
  private:
   std::vector<std::pair<std::string, std::uint64_t>> outputs_;
   std::uint64_t seed_, flops_ = 0, stream_ = 0, sink_ = 0;
+  std::atomic<std::uint64_t>* checksum_;
   std::vector<std::uint8_t> memory_;
 };
 
@@ -132,7 +135,6 @@ class SynthBlock final : public BlockImpl {
 SynthAlgorithm::SynthAlgorithm(Graph g) : graph_(std::move(g)) { graph_.validate(graph_.name.empty() ? "graph" : graph_.name); }
 
 std::unique_ptr<BlockImpl> SynthAlgorithm::make_block(const BlockSpec& block, Unit& unit) {
-  if (unit.kind() != "cpu" && unit.kind() != "cpu_pool") return nullptr;
   std::vector<std::pair<std::string, std::uint64_t>> outs;
   for (const auto& e : graph_.edges)
     if (e.from == block.id) {
@@ -144,7 +146,29 @@ std::unique_ptr<BlockImpl> SynthAlgorithm::make_block(const BlockSpec& block, Un
         }
       if (!seen) outs.emplace_back(e.port, e.bytes);
     }
-  return std::make_unique<SynthBlock>(block, std::hash<std::string>{}(block.id), outs);
+  std::uint64_t seed = std::hash<std::string>{}(block.id);
+  if (unit.kind() == "cpu" || unit.kind() == "cpu_pool") return std::make_unique<SynthBlock>(block, seed, outs, checksum_.get());
+#ifdef ADEQUA_HAVE_OPENCL
+  if (unit.kind() == "opencl") return make_opencl_block(block, seed, outs, checksum_.get());
+#endif
+  return nullptr;
+}
+
+void SynthAlgorithm::begin_run(int) { checksum_->store(0); }
+
+std::optional<Mapping> SynthAlgorithm::accel_mapping(const Platform& p) const {
+  // Entry blocks (camera-like sources) stay on the CPU; every other block that has an OpenCL
+  // implementation goes to the first OpenCL unit.
+  const UnitSpec* acc = p.first_of_kind("opencl");
+  const UnitSpec* cpu = p.first_of_kind("cpu");
+  if (!acc || !cpu) return std::nullopt;
+  Mapping m;
+  for (std::size_t i = 0; i < graph_.blocks.size(); ++i) {
+    const auto& b = graph_.blocks[i];
+    bool entry = graph_.predecessors(i).empty();
+    m.assignment[b.id] = (!entry && b.has_kind("opencl")) ? acc->id : cpu->id;
+  }
+  return m;
 }
 
 json SynthAlgorithm::summary() const {
@@ -153,7 +177,8 @@ json SynthAlgorithm::summary() const {
     flops += b.params.value("flops", std::uint64_t(0));
     stream += b.params.value("stream_bytes", std::uint64_t(0));
   }
-  return {{"blocks", graph_.blocks.size()}, {"flops_per_frame", flops}, {"stream_bytes_per_frame", stream}};
+  return {{"blocks", graph_.blocks.size()}, {"flops_per_frame", flops}, {"stream_bytes_per_frame", stream},
+          {"output_checksum", fmt::format("{:016x}", checksum_->load())}};
 }
 
 }  // namespace adequa::synth

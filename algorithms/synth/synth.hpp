@@ -2,6 +2,7 @@
 // The synthetic workload: random layered DAGs whose blocks do calibrated work — a fixed number
 // of floating-point operations and a fixed number of bytes streamed from memory — and emit their
 // declared edge sizes. It is the executor's first client and the partitioner's test material.
+#include <atomic>
 #include <cstdint>
 #include <memory>
 
@@ -19,23 +20,27 @@ struct SynthOptions {
 };
 
 // A random layered DAG: about sqrt(N) layers, every block of layer k > 0 fed by 1..max_fan_in
-// blocks of earlier layers. Block params: {"flops": n, "stream_bytes": n}; kinds cpu and cpu_pool.
+// blocks of earlier layers. Block params: {"flops": n, "stream_bytes": n}; kinds cpu, cpu_pool, opencl.
 // Deterministic for a seed.
 Graph make_synthetic_graph(const SynthOptions& o);
 
 // Runs any graph whose blocks carry "flops" / "stream_bytes" params (missing = 0). Outputs are a
 // deterministic function of the inputs, block id and frame, so every mapping gives the same
-// bytes; checksum() folds the last frame's outputs of every run.
+// bytes; summary()'s "output_checksum" folds (order-independently) the digests that reach the
+// exit blocks over the last run, so runs under different mappings can be compared.
 class SynthAlgorithm final : public Algorithm {
  public:
   explicit SynthAlgorithm(Graph g);
   const Graph& graph() const override { return graph_; }
   std::int64_t frames_available() const override { return -1; }
+  void begin_run(int run) override;
   std::unique_ptr<BlockImpl> make_block(const BlockSpec& block, Unit& unit) override;
   json summary() const override;
+  std::optional<Mapping> accel_mapping(const Platform& p) const override;
 
  private:
   Graph graph_;
+  std::shared_ptr<std::atomic<std::uint64_t>> checksum_ = std::make_shared<std::atomic<std::uint64_t>>(0);
 };
 
 // Flat kernels, exposed for the benchmark: 2·n flops of fused multiply-add on a small register

@@ -5,6 +5,9 @@
 #include "algorithms/synth/synth.hpp"
 #include "harness/units/unit.hpp"
 #include "harness/util/error.hpp"
+#ifdef ADEQUA_HAVE_OPENCL
+#include "harness/units/opencl.hpp"
+#endif
 
 namespace adequa::cli {
 
@@ -49,7 +52,11 @@ json AlgorithmArgs::provenance() const {
 
 Platform load_platform(const std::string& path) {
   if (!path.empty()) return Platform::load(path);
-  return Platform::local_default(UnitRegistry::instance().has("opencl"));
+  bool opencl = false;
+#ifdef ADEQUA_HAVE_OPENCL
+  opencl = !ocl::list_devices().empty();
+#endif
+  return Platform::local_default(opencl);
 }
 
 }  // namespace adequa::cli

@@ -5,6 +5,7 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <fmt/format.h>
@@ -181,7 +182,9 @@ Executor::Executor(const Graph& graph, const Platform& platform, const Mapping& 
     : graph_(graph), platform_(platform), mapping_(mapping), factory_(std::move(factory)) {
   graph_.validate(graph_.name.empty() ? "graph" : graph_.name);
   mapping_.validate(graph_, platform_);
-  units_ = UnitRegistry::instance().make_units(platform_);
+  std::set<std::string> used;
+  for (const auto& [blk, unit] : mapping_.assignment) used.insert(unit);
+  units_ = UnitRegistry::instance().make_units(platform_, &used);
   for (const auto& b : graph_.blocks) {
     const std::string& uid = mapping_.assignment.at(b.id);
     Unit* u = nullptr;

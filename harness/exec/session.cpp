@@ -88,6 +88,13 @@ json run_session(Algorithm& algo, const Platform& platform, const Mapping& mappi
   s["created"] = utc_now();
   s["inputs"] = o.inputs;
   s["stats"] = stats.to_json();
+  s["units"] = json::object();
+  for (const auto& u : ex.units()) {
+    json d = u->describe();
+    d["kind"] = u->kind();
+    d["memory"] = u->spec().memory;
+    s["units"][u->id()] = d;
+  }
   json algo_summary = algo.summary();
   for (auto it = algo_summary.begin(); it != algo_summary.end(); ++it) s[it.key()] = it.value();
   if (trace.dropped()) s["trace_events_dropped"] = trace.dropped();

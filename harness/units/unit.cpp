@@ -1,6 +1,9 @@
 #include "harness/units/unit.hpp"
 
 #include "harness/util/error.hpp"
+#ifdef ADEQUA_HAVE_OPENCL
+#include "harness/units/opencl.hpp"
+#endif
 
 namespace adequa {
 
@@ -9,6 +12,9 @@ UnitRegistry& UnitRegistry::instance() {
     UnitRegistry r;
     r.add("cpu", [](const UnitSpec& s, std::shared_ptr<MemorySpace> m) { return std::make_unique<Unit>(s, std::move(m)); });
     r.add("cpu_pool", [](const UnitSpec& s, std::shared_ptr<MemorySpace> m) { return std::make_unique<CpuPoolUnit>(s, std::move(m)); });
+#ifdef ADEQUA_HAVE_OPENCL
+    ocl::register_unit_kind(r);
+#endif
     return r;
   }();
   return reg;
@@ -26,13 +32,14 @@ std::vector<std::string> UnitRegistry::kinds() const {
   return out;
 }
 
-std::vector<std::unique_ptr<Unit>> UnitRegistry::make_units(const Platform& p) const {
+std::vector<std::unique_ptr<Unit>> UnitRegistry::make_units(const Platform& p, const std::set<std::string>* only) const {
   std::map<std::string, std::shared_ptr<MemorySpace>> spaces;
   // Host memory first: any space read by a CPU unit is host memory.
   for (const auto& u : p.units)
     if ((u.kind == "cpu" || u.kind == "cpu_pool") && !spaces.count(u.memory)) spaces[u.memory] = std::make_shared<HostMemory>(u.memory);
   std::vector<std::unique_ptr<Unit>> units;
   for (const auto& u : p.units) {
+    if (only && !only->count(u.id)) continue;
     auto it = entries_.find(u.kind);
     if (it == entries_.end()) {
       std::string ks;

@@ -6,6 +6,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,8 @@ class Unit {
   virtual ThreadPool* pool() { return nullptr; }
   // Waits until work queued on the unit is done (accelerators); no-op on the CPU.
   virtual void synchronize() {}
+  // What the unit wants in summary.json (device name, kernel build times); empty for the CPU.
+  virtual json describe() const { return json::object(); }
 
  private:
   UnitSpec spec_;
@@ -56,8 +59,9 @@ class UnitRegistry {
   bool has(const std::string& kind) const;
   std::vector<std::string> kinds() const;
 
-  // All units of the platform, with memory spaces shared by name.
-  std::vector<std::unique_ptr<Unit>> make_units(const Platform& p) const;
+  // The units of the platform (only those named in `only`, when given), with memory spaces
+  // shared by name. Units that are not made cost nothing: an idle accelerator is not opened.
+  std::vector<std::unique_ptr<Unit>> make_units(const Platform& p, const std::set<std::string>* only = nullptr) const;
 
  private:
   struct Entry {

@@ -29,6 +29,11 @@ Graph make_synthetic_graph(const SynthOptions& o) {
                 {"stream_bytes", std::uint64_t(uni(0.0, o.max_stream_mib) * double(1 << 20))}};
     g.add_block(b);
   }
+  std::vector<std::uint64_t> out_bytes(std::size_t(o.blocks));
+  for (auto& b : out_bytes) {
+    b = 64 + std::uint64_t(uni(0, double(o.max_edge_bytes)));
+    b -= b % 8;
+  }
   for (int i = 0; i < o.blocks; ++i) {
     int li = layer_of[std::size_t(i)];
     if (li == 0) continue;
@@ -41,9 +46,8 @@ Graph make_synthetic_graph(const SynthOptions& o) {
     std::stable_partition(earlier.begin(), earlier.end(), [&](int j) { return layer_of[std::size_t(j)] == li - 1; });
     for (int k = 0; k < fan; ++k) {
       int j = earlier[std::size_t(k)];
-      std::uint64_t bytes = 64 + std::uint64_t(uni(0, double(o.max_edge_bytes)));
-      bytes -= bytes % 8;
-      g.connect(g.blocks[std::size_t(j)].id, "out", g.blocks[std::size_t(i)].id, fmt::format("in{}", k), bytes);
+      // One output buffer per block: every edge leaving it carries the same bytes.
+      g.connect(g.blocks[std::size_t(j)].id, "out", g.blocks[std::size_t(i)].id, fmt::format("in{}", k), out_bytes[std::size_t(j)]);
     }
   }
   g.validate(g.name);

@@ -436,5 +436,10 @@ TEST(Synth, GraphsAreDeterministicLayeredAndRunnable) {
     EXPECT_GT(bl.params["flops"].get<std::uint64_t>(), 0u);
     EXPECT_TRUE(bl.has_kind("cpu") && bl.has_kind("cpu_pool"));
   }
-  for (const auto& e : a.edges) EXPECT_EQ(e.bytes % 8, 0u);
+  std::map<std::string, std::uint64_t> out_bytes;
+  for (const auto& e : a.edges) {
+    EXPECT_EQ(e.bytes % 8, 0u);
+    auto [it, fresh] = out_bytes.emplace(e.from + "." + e.port, e.bytes);
+    EXPECT_EQ(it->second, e.bytes) << "edges leaving one port carry the same data";
+  }
 }

@@ -20,7 +20,7 @@ struct RunArgs {
   std::string mapping, mode, platform, out, model = "sync";
   int runs = 1, depth = 2;
   std::int64_t frames = 100, warmup = 0;
-  bool json = false, no_trace = false, callgrind = false, quiet = false;
+  bool json = false, no_trace = false, callgrind = false, quiet = false, resume = false;
 };
 
 void print_brief(const json& s) {
@@ -59,6 +59,7 @@ void register_run(CLI::App& app) {
   c->add_flag("--json", a->json, "Print summary.json on standard output");
   c->add_flag("--no-trace", a->no_trace, "Do not write trace.json");
   c->add_flag("--quiet", a->quiet, "No progress bar");
+  c->add_flag("--resume", a->resume, "Continue an interrupted run in --out: keep its complete runs, run the rest");
   c->add_flag("--callgrind", a->callgrind, "Switch callgrind collection on inside blocks only (used by `adequa profile`)")->group("");
   c->callback([a] {
     if (a->mapping.empty() == a->mode.empty())
@@ -80,6 +81,7 @@ void register_run(CLI::App& app) {
     so.name = a->algo.name();
     so.mode = a->mapping.empty() ? a->mode : a->mapping;
     so.trace = !a->no_trace;
+    so.resume = a->resume;
     so.inputs = a->algo.provenance();
     if (!a->platform.empty()) so.inputs["platform"] = a->platform;
     if (!a->mapping.empty()) so.inputs["mapping"] = a->mapping;

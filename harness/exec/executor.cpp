@@ -22,6 +22,7 @@ void ExecOptions::validate() const {
   if (frames < 1) throw InputError("--frames", std::to_string(frames), "at least 1 frame");
   if (warmup < 0) throw InputError("--warmup", std::to_string(warmup), "0 or more frames");
   if (depth < 1) throw InputError("--depth", std::to_string(depth), "at least 1 frame in flight");
+  if (first_run < 0 || first_run > runs) throw InputError("--resume", "first run " + std::to_string(first_run), "a run index within --runs");
 }
 
 namespace {
@@ -206,9 +207,9 @@ ExecOutcome Executor::execute(const ExecOptions& opt) {
   const bool async = opt.model == "async";
   const int depth = async ? opt.depth : 1;
   ExecOutcome outcome;
-  Progress progress(opt.label, std::uint64_t(total) * std::uint64_t(opt.runs), "frames", opt.progress);
+  Progress progress(opt.label, std::uint64_t(total) * std::uint64_t(opt.runs - opt.first_run), "frames", opt.progress);
 
-  for (int run = 0; run < opt.runs; ++run) {
+  for (int run = opt.first_run; run < opt.runs; ++run) {
     if (interrupt_requested()) {
       outcome.interrupted = true;
       break;

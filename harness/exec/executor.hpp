@@ -25,6 +25,7 @@ struct ExecOptions {
   std::int64_t frames = 100;   // measured frames per run
   std::int64_t warmup = 0;     // frames run before the measured ones, in every run
   int depth = 2;               // async: frames in flight
+  int first_run = 0;           // --resume: runs before this one were completed earlier
   bool progress = true;        // progress bar on a terminal
   std::string label = "run";   // progress bar label
 

@@ -1,8 +1,11 @@
 #include "harness/exec/recorders.hpp"
 
+#include <sstream>
+
 #include <fmt/format.h>
 
 #include "harness/util/fs.hpp"
+#include "harness/util/json.hpp"
 
 namespace adequa {
 
@@ -59,34 +62,48 @@ void StatsRecorder::on_run_begin(int) {
 void StatsRecorder::on_block_end(const BlockEvent& e) {
   if (e.warmup) return;
   std::lock_guard lk(mu_);
-  auto& s = run_blocks_[e.block->id];
-  s.unit = e.unit->id();
-  s.kind = e.unit->kind();
-  s.group = e.block->group;
-  double ms = double(e.end_ns - e.start_ns) * 1e-6;
+  add_block_sample(e.block->id, e.block->group, e.unit->id(), e.unit->kind(), e.frame, e.start_ns, e.end_ns, e.device_ns);
+}
+
+void StatsRecorder::add_block_sample(const std::string& id, const std::string& group, const std::string& unit, const std::string& kind,
+                                     std::int64_t frame, std::int64_t start_ns, std::int64_t end_ns, std::int64_t device_ns) {
+  auto& s = run_blocks_[id];
+  s.unit = unit;
+  s.kind = kind;
+  s.group = group;
+  double ms = double(end_ns - start_ns) * 1e-6;
   s.ms.push_back(ms);
-  if (e.device_ns >= 0) s.device_ms.push_back(double(e.device_ns) * 1e-6);
-  auto& fa = run_frames_[e.frame];
+  if (device_ns >= 0) s.device_ms.push_back(double(device_ns) * 1e-6);
+  auto& fa = run_frames_[frame];
   fa.busy_ms += ms;
-  if (fa.first < 0 || e.start_ns < fa.first) fa.first = e.start_ns;
-  fa.last = std::max(fa.last, e.end_ns);
+  if (fa.first < 0 || start_ns < fa.first) fa.first = start_ns;
+  fa.last = std::max(fa.last, end_ns);
 }
 
 void StatsRecorder::on_transfer_end(const TransferEvent& e) {
   if (e.warmup) return;
   std::lock_guard lk(mu_);
-  auto& s = run_xfers_[e.label()];
-  double ms = double(e.end_ns - e.start_ns) * 1e-6;
+  add_transfer_sample(e.label(), e.frame, e.start_ns, e.end_ns, e.bytes);
+}
+
+void StatsRecorder::add_transfer_sample(const std::string& label, std::int64_t frame, std::int64_t start_ns, std::int64_t end_ns,
+                                        std::uint64_t bytes) {
+  auto& s = run_xfers_[label];
+  double ms = double(end_ns - start_ns) * 1e-6;
   s.ms.push_back(ms);
-  s.bytes.push_back(double(e.bytes));
-  auto& fa = run_frames_[e.frame];
+  s.bytes.push_back(double(bytes));
+  auto& fa = run_frames_[frame];
   fa.busy_ms += ms;
-  if (fa.first < 0 || e.start_ns < fa.first) fa.first = e.start_ns;
-  fa.last = std::max(fa.last, e.end_ns);
+  if (fa.first < 0 || start_ns < fa.first) fa.first = start_ns;
+  fa.last = std::max(fa.last, end_ns);
 }
 
 void StatsRecorder::on_frame_end(int, std::int64_t frame) {
   std::lock_guard lk(mu_);
+  close_frame(frame);
+}
+
+void StatsRecorder::close_frame(std::int64_t frame) {
   auto it = run_frames_.find(frame);
   if (it == run_frames_.end()) return;
   run_frame_ms_.push_back(it->second.busy_ms);
@@ -96,7 +113,11 @@ void StatsRecorder::on_frame_end(int, std::int64_t frame) {
 
 void StatsRecorder::on_run_end(const RunInfo& info) {
   std::lock_guard lk(mu_);
-  if (!info.complete) return;  // an interrupted run is reported, never averaged in
+  close_run(info.complete);
+}
+
+void StatsRecorder::close_run(bool complete) {
+  if (!complete) return;  // an interrupted run is reported, never averaged in
   ++runs_counted_;
   for (auto& [id, s] : run_blocks_) {
     auto& d = blocks_[id];
@@ -113,6 +134,52 @@ void StatsRecorder::on_run_end(const RunInfo& info) {
   }
   frame_ms_.insert(frame_ms_.end(), run_frame_ms_.begin(), run_frame_ms_.end());
   frame_span_ms_.insert(frame_span_ms_.end(), run_frame_span_ms_.begin(), run_frame_span_ms_.end());
+}
+
+void StatsRecorder::replay_records(const std::string& csv, const std::map<std::string, std::string>& block_group,
+                                   const std::map<std::string, std::string>& unit_kind) {
+  std::lock_guard lk(mu_);
+  std::istringstream in(csv);
+  std::string line;
+  int current = -1;
+  auto begin_run = [&] {
+    run_blocks_.clear();
+    run_xfers_.clear();
+    run_frames_.clear();
+    run_frame_ms_.clear();
+    run_frame_span_ms_.clear();
+  };
+  auto end_run = [&] {
+    std::vector<std::int64_t> frames;
+    for (const auto& [f, a] : run_frames_) frames.push_back(f);
+    for (auto f : frames) close_frame(f);
+    close_run(true);
+  };
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line.rfind("run,", 0) == 0) continue;
+    std::vector<std::string> c;
+    std::string cell;
+    std::istringstream ls(line);
+    while (std::getline(ls, cell, ',')) c.push_back(cell);
+    while (c.size() < 8) c.push_back("");
+    int run = std::stoi(c[0]);
+    if (run != current) {
+      if (current >= 0) end_run();
+      begin_run();
+      current = run;
+    }
+    std::int64_t frame = std::stoll(c[1]), t0 = std::stoll(c[4]), t1 = std::stoll(c[5]);
+    if (c[2].rfind("xfer:", 0) == 0) {
+      add_transfer_sample(c[2], frame, t0, t1, c[6].empty() ? 0 : std::stoull(c[6]));
+    } else {
+      auto g = block_group.find(c[2]);
+      auto k = unit_kind.find(c[3]);
+      add_block_sample(c[2], g == block_group.end() ? c[2] : g->second, c[3], k == unit_kind.end() ? "" : k->second, frame, t0, t1,
+                       c[7].empty() ? -1 : std::stoll(c[7]));
+    }
+  }
+  if (current >= 0) end_run();
+  begin_run();
 }
 
 json StatsRecorder::to_json() const {
@@ -188,6 +255,20 @@ void TraceRecorder::on_transfer_end(const TransferEvent& e) {
                  count_ ? ",\n" : "", e.label(), tid, double(e.start_ns) * 1e-3, double(e.end_ns - e.start_ns) * 1e-3, e.run, e.frame,
                  e.bytes);
   ++count_;
+}
+
+void TraceRecorder::load_previous(const std::filesystem::path& file) {
+  json t = load_json_file(file);
+  std::map<int, std::string> names;
+  for (const auto& e : t.value("traceEvents", json::array()))
+    if (e.value("ph", "") == "M" && e.value("name", "") == "thread_name") names[e.value("tid", 0)] = e["args"].value("name", "");
+  std::lock_guard lk(mu_);
+  for (auto e : t.value("traceEvents", json::array())) {
+    if (e.value("ph", "") != "X") continue;
+    e["tid"] = track(names[e.value("tid", 0)]);
+    events_ += (count_ ? ",\n" : "") + e.dump();
+    ++count_;
+  }
 }
 
 void TraceRecorder::write(const std::filesystem::path& file) const {

@@ -27,6 +27,8 @@ class CsvRecorder final : public Observer {
   void on_block_end(const BlockEvent& e) override;
   void on_transfer_end(const TransferEvent& e) override;
   static const char* header();
+  // --resume: the rows of the runs completed before (records.csv without its header).
+  void set_previous_rows(std::string rows) { complete_ = std::move(rows); }
 
  private:
   std::filesystem::path dir_;
@@ -50,7 +52,18 @@ class StatsRecorder final : public Observer {
   // Per block, per unit kind: the measured time as a Profile entry.
   json profile_json() const;
 
+  // --resume: feeds the rows of an earlier records.csv as complete runs (group and kind of each
+  // block and unit looked up by id).
+  void replay_records(const std::string& csv_text, const std::map<std::string, std::string>& block_group,
+                      const std::map<std::string, std::string>& unit_kind);
+
  private:
+  void add_block_sample(const std::string& id, const std::string& group, const std::string& unit, const std::string& kind,
+                        std::int64_t frame, std::int64_t start_ns, std::int64_t end_ns, std::int64_t device_ns);
+  void add_transfer_sample(const std::string& label, std::int64_t frame, std::int64_t start_ns, std::int64_t end_ns, std::uint64_t bytes);
+  void close_frame(std::int64_t frame);
+  void close_run(bool complete);
+
   struct Series {
     std::string unit, kind, group;
     std::vector<double> ms, device_ms;
@@ -79,6 +92,8 @@ class TraceRecorder final : public Observer {
   void on_transfer_end(const TransferEvent& e) override;
   void write(const std::filesystem::path& file) const;
   std::size_t dropped() const { return dropped_; }
+  // --resume: keeps the events of an earlier trace.json.
+  void load_previous(const std::filesystem::path& file);
 
  private:
   int track(const std::string& name);

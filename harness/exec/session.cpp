@@ -1,6 +1,7 @@
 #include "harness/exec/session.hpp"
 
 #include <chrono>
+#include <map>
 #include <ctime>
 #include <thread>
 
@@ -54,6 +55,44 @@ json run_session(Algorithm& algo, const Platform& platform, const Mapping& mappi
   ex.add_observer(&stats);
   if (o.trace) ex.add_observer(&trace);
   for (Observer* x : o.extra) ex.add_observer(x);
+  json previous_runs = json::array();
+  if (o.resume) {
+    std::filesystem::path sp = o.out / "summary.json";
+    if (!std::filesystem::exists(sp))
+      throw InputError(sp.string(), "no such file", "the results folder of an earlier run to resume");
+    json prev = load_json_file(sp);
+    JsonView pv(prev, sp.string());
+    auto same = [&](const char* key, const json& now) {
+      if (!prev.contains(key) || prev[key] != now)
+        throw InputError(pv.where(key), prev.contains(key) ? describe(prev[key]) : "no such key", describe(now) + " as in this command");
+    };
+    same("name", o.name);
+    same("mode", o.mode);
+    same("model", eo.model);
+    same("frames", eo.frames);
+    same("warmup", eo.warmup);
+    int done = 0;
+    for (const auto& r : prev.value("runs", json::array())) {
+      if (r.value("status", "") != "complete") break;
+      previous_runs.push_back(r);
+      ++done;
+    }
+    eo.first_run = std::min(done, eo.runs);
+    std::map<std::string, std::string> groups, kinds;
+    for (const auto& b : g.blocks) groups[b.id] = b.group;
+    for (const auto& u : platform.units) kinds[u.id] = u.kind;
+    std::filesystem::path rec = o.out / "records.csv";
+    if (done > 0 && std::filesystem::exists(rec)) {
+      std::string rows = read_text_file(rec);
+      auto nl = rows.find('\n');
+      rows = nl == std::string::npos ? std::string() : rows.substr(nl + 1);
+      csv.set_previous_rows(rows);
+      stats.replay_records(rows, groups, kinds);
+    }
+    if (done > 0 && o.trace && std::filesystem::exists(o.out / "trace.json")) trace.load_previous(o.out / "trace.json");
+    std::error_code ec;
+    std::filesystem::remove(o.out / "records.partial.csv", ec);
+  }
   ex.before_run = [&](int run) { algo.begin_run(run); };
   ex.after_run = [&](const RunInfo& info) { algo.end_run(info.run, o.out, info.complete); };
 
@@ -74,8 +113,9 @@ json run_session(Algorithm& algo, const Platform& platform, const Mapping& mappi
   if (eo.model == "async") s["depth"] = eo.depth;
   s["platform"] = platform.name;
   s["assignment"] = mapping.assignment;
-  s["runs"] = json::array();
-  int complete = 0;
+  s["runs"] = previous_runs;
+  int complete = int(previous_runs.size());
+  if (o.resume) s["resumed_from_run"] = eo.first_run;
   for (const auto& r : outcome.runs) {
     s["runs"].push_back({{"run", r.run}, {"status", r.complete ? "complete" : "partial"}, {"frames_done", r.frames_done},
                          {"frames_planned", r.frames_planned}});

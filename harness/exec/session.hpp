@@ -20,6 +20,10 @@ struct SessionOptions {
   bool trace = true;             // write trace.json
   std::vector<Observer*> extra;  // more observers (callgrind toggle, power sampling...)
   json inputs = json::object();  // provenance for summary.json (dataset, preset, command)
+  // Continue an interrupted session in `out`: the runs completed there are kept (records,
+  // statistics, trace) and the remaining ones run. The name, mode, model, frames and warm-up
+  // must match the earlier summary.json.
+  bool resume = false;
 };
 
 // Runs and returns summary.json's content. An interrupted session still writes every file,

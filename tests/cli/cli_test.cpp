@@ -4,7 +4,9 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
+#include <sstream>
 
 #include "harness/util/fs.hpp"
 #include "harness/util/json.hpp"
@@ -31,7 +33,13 @@ fs::path tmp_root() {
 
 Result run_adequa(const std::string& args) {
   fs::path out = tmp_root() / "stdout.txt", err = tmp_root() / "stderr.txt";
-  std::string cmd = std::string(ADEQUA_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  // "__timeout__ ARGS": SIGINT after 0.6 s, as a user's Ctrl-C would.
+  std::string a = args, prefix;
+  if (a.rfind("__timeout__ ", 0) == 0) {
+    a = a.substr(12);
+    prefix = "timeout --preserve-status -s INT 0.6 ";
+  }
+  std::string cmd = prefix + std::string(ADEQUA_BINARY) + " " + a + " >" + out.string() + " 2>" + err.string();
   int rc = std::system(cmd.c_str());
   return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, adequa::read_text_file(out), adequa::read_text_file(err)};
 }
@@ -127,4 +135,65 @@ TEST(Cli, BadInputExitsTwoWithAClearMessageAndWritesNothing) {
     EXPECT_NE(r.err.find(c.message), std::string::npos) << c.name << ": " << r.err;
     EXPECT_FALSE(fs::exists(out)) << c.name;
   }
+}
+
+TEST(Cli, SigintKeepsCompletedRunsAndResumeFinishesThem) {
+  fs::path g = tmp_root() / "gi.json", out = tmp_root() / "interrupted";
+  ASSERT_EQ(run_adequa("graph synth --blocks 4 --seed 9 --max-mflop 8 --max-stream-mib 1 --out " + g.string()).code, 0);
+  std::string args = "run --graph " + g.string() + " --mode cpu --runs 60 --frames 10 --quiet --out " + out.string();
+  Result r = run_adequa("__timeout__ " + args);
+  ASSERT_EQ(r.code, 130) << r.err;
+  EXPECT_NE(r.err.find("interrupted"), std::string::npos);
+  json s = json::parse(adequa::read_text_file(out / "summary.json"));  // complete JSON, never truncated
+  ASSERT_TRUE(s["interrupted"].get<bool>());
+  int complete = s["runs_complete"];
+  ASSERT_GE(complete, 1);
+  ASSERT_LT(complete, 60);
+  EXPECT_EQ(s["runs"].back()["status"], "partial");
+  EXPECT_TRUE(fs::exists(out / "records.partial.csv"));
+  json t = json::parse(adequa::read_text_file(out / "trace.json"));
+  EXPECT_FALSE(t["traceEvents"].empty());
+
+  Result resumed = run_adequa(args + " --resume --json");
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  json s2 = json::parse(resumed.out);
+  EXPECT_EQ(s2["runs_complete"], 60);
+  EXPECT_EQ(s2["resumed_from_run"], complete);
+  EXPECT_FALSE(s2["interrupted"].get<bool>());
+  EXPECT_EQ(s2["stats"]["blocks"]["B0"]["time_ms"]["n"], 600);
+  EXPECT_FALSE(fs::exists(out / "records.partial.csv"));
+  std::string rec = adequa::read_text_file(out / "records.csv");
+  EXPECT_EQ(std::count(rec.begin(), rec.end(), '\n'), 1 + 60 * 10 * 4);
+  // Resuming with different settings is refused, naming the key.
+  Result bad = run_adequa("run --graph " + g.string() + " --mode cpu --runs 60 --frames 11 --quiet --resume --out " + out.string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("summary.json: frames: found number 10, expected number 11"), std::string::npos) << bad.err;
+}
+
+TEST(Cli, SameInputSameOutputsAcrossRepeatedRuns) {
+  fs::path g = tmp_root() / "gd.json";
+  ASSERT_EQ(run_adequa("graph synth --blocks 6 --seed 4 --max-mflop 0.2 --out " + g.string()).code, 0);
+  std::vector<json> sums;
+  std::vector<std::string> shapes;
+  for (const char* mode : {"cpu", "multicore", "cpu"}) {
+    fs::path out = tmp_root() / (std::string("det_") + mode + std::to_string(sums.size()));
+    Result r = run_adequa("run --graph " + g.string() + " --mode " + mode + " --runs 2 --frames 6 --json --out " + out.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    sums.push_back(json::parse(r.out));
+    // records.csv without its timing columns
+    std::istringstream in(adequa::read_text_file(out / "records.csv"));
+    std::string line, shape;
+    while (std::getline(in, line)) {
+      std::vector<std::string> c;
+      std::string cell;
+      std::istringstream ls(line);
+      while (std::getline(ls, cell, ',')) c.push_back(cell);
+      shape += c[0] + "," + c[1] + "," + c[2] + "\n";
+    }
+    shapes.push_back(shape);
+  }
+  EXPECT_EQ(sums[0]["output_checksum"], sums[1]["output_checksum"]);
+  EXPECT_EQ(sums[0]["output_checksum"], sums[2]["output_checksum"]);
+  EXPECT_EQ(shapes[0], shapes[2]);
+  EXPECT_EQ(shapes[0], shapes[1]);
 }

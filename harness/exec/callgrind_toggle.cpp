@@ -1,0 +1,134 @@
+#include "harness/exec/callgrind_toggle.hpp"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+#include "harness/util/error.hpp"
+
+#include <string>
+
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>
+#define ADEQUA_CALLGRIND_REQUESTS 1
+#else
+#define ADEQUA_CALLGRIND_REQUESTS 0
+#endif
+
+extern char** environ;
+
+namespace adequa {
+
+namespace {
+
+// CALLGRIND_TOGGLE_COLLECT flips the calling thread's state, so each thread remembers whether it
+// switched collection on (a block that throws between begin and end must not invert the state).
+thread_local bool collecting = false;
+
+class CallgrindToggle final : public Observer {
+ public:
+  void on_block_begin(const BlockEvent& ev) override {
+    if (ev.warmup || collecting) return;
+#if ADEQUA_CALLGRIND_REQUESTS
+    // Collection must be off here (--collect-atstart=no and every block switches it off again).
+    CALLGRIND_TOGGLE_COLLECT;
+#endif
+    collecting = true;
+  }
+
+  void on_block_end(const BlockEvent& ev) override {
+    if (!collecting) return;
+#if ADEQUA_CALLGRIND_REQUESTS
+    CALLGRIND_TOGGLE_COLLECT;
+    // The part's trigger reads "Client Request: block:<id>": the parser sums parts per block.
+    const std::string label = "block:" + ev.block->id;
+    CALLGRIND_DUMP_STATS_AT(label.c_str());
+#else
+    (void)ev;
+#endif
+    collecting = false;
+  }
+};
+
+}  // namespace
+
+bool callgrind_available() {
+#if ADEQUA_CALLGRIND_REQUESTS
+  return RUNNING_ON_VALGRIND != 0;
+#else
+  return false;
+#endif
+}
+
+std::unique_ptr<Observer> make_callgrind_observer() { return std::make_unique<CallgrindToggle>(); }
+
+}  // namespace adequa
+
+// ---- Running a program under callgrind ---------------------------------------------------------
+
+
+namespace adequa {
+
+std::string find_valgrind(const std::string& given) {
+  namespace fs = std::filesystem;
+  if (!given.empty()) {
+    if (::access(given.c_str(), X_OK) != 0)
+      throw InputError("--valgrind " + given, "no executable file", "the path of the valgrind program");
+    return given;
+  }
+  const char* path = std::getenv("PATH");
+  std::string p = path ? path : "";
+  std::size_t start = 0;
+  while (start <= p.size()) {
+    std::size_t end = p.find(':', start);
+    if (end == std::string::npos) end = p.size();
+    fs::path cand = fs::path(end > start ? p.substr(start, end - start) : ".") / "valgrind";
+    if (::access(cand.c_str(), X_OK) == 0) return cand.string();
+    start = end + 1;
+  }
+  throw InputError("valgrind", "no valgrind on PATH", "valgrind 3.x installed (Debian: apt-get install valgrind) or --valgrind PATH");
+}
+
+std::string valgrind_version(const std::string& valgrind) {
+  std::string cmd = "'" + valgrind + "' --version 2>/dev/null";
+  std::FILE* f = ::popen(cmd.c_str(), "r");
+  if (!f) return "";
+  char buf[256] = {0};
+  std::string out = std::fgets(buf, sizeof buf, f) ? buf : "";
+  ::pclose(f);
+  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
+  return out;
+}
+
+CallgrindRunResult run_under_callgrind(const CallgrindLaunch& l) {
+  CallgrindRunResult r;
+  r.argv = {l.valgrind, "--tool=callgrind", "--cache-sim=yes", "--collect-atstart=no", "--combine-dumps=yes",
+            "--callgrind-out-file=" + l.out_file.string()};
+  if (!l.log_file.empty()) r.argv.push_back("--log-file=" + l.log_file.string());
+  r.argv.insert(r.argv.end(), l.options.begin(), l.options.end());
+  r.argv.insert(r.argv.end(), l.program.begin(), l.program.end());
+  std::vector<char*> argv;
+  for (auto& a : r.argv) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  posix_spawn_file_actions_t fa;
+  ::posix_spawn_file_actions_init(&fa);
+  if (!l.stdout_file.empty()) ::posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, l.stdout_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  int rc = ::posix_spawn(&pid, l.valgrind.c_str(), &fa, nullptr, argv.data(), environ);
+  ::posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw InputError(l.valgrind, std::string("a program that cannot be started (") + std::strerror(rc) + ")", "an executable valgrind");
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  return r;
+}
+
+}  // namespace adequa

@@ -19,6 +19,9 @@ json parse_json(const std::string& text, const std::string& where) {
     auto p = what.find("parse error");
     throw InputError(where + ":" + std::to_string(line), "invalid JSON (" + (p == std::string::npos ? what : what.substr(p)) + ")",
                      "a JSON document");
+  } catch (const json::exception& e) {
+    // e.g. out_of_range 406 for a number that overflows a double (found by fuzzing).
+    throw InputError(where, std::string("invalid JSON (") + e.what() + ")", "a JSON document");
   }
 }
 

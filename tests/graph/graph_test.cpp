@@ -131,6 +131,8 @@ TEST(Graph, JsonErrorsNameFileKeyAndExpectation) {
   j["blocks"][0]["colour"] = "red";
   EXPECT_NE(error_of([&] { Graph::from_json(j, "g.json"); }).find("unknown key \"colour\""), std::string::npos);
   EXPECT_NE(error_of([] { parse_json("{\n \"a\": 1,\n }", "x.json"); }).find("x.json:3: found invalid JSON"), std::string::npos);
+  // Regression (fuzz_graph): a number that overflows a double is bad input, not a crash.
+  EXPECT_NE(error_of([] { parse_json("11E1111111020", "x.json"); }).find("x.json: found invalid JSON"), std::string::npos);
 }
 
 TEST(Graph, DotColoursUnitsAndLabelsCrossMemoryEdges) {

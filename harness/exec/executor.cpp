@@ -168,7 +168,10 @@ struct Executor::Impl {
     impl.process(ctx);
     ev.end_ns = now_ns();
     ev.device_ns = ctx.device_ns();
-    for (Observer* o : ex.observers_) o->on_block_end(ev);
+    // In reverse order, so that observers bracket the block symmetrically: the first to see
+    // on_block_begin (nearest the loop) is the last to see on_block_end, and the callgrind
+    // toggle, added last, closes its window before other observers do their bookkeeping.
+    for (auto it = ex.observers_.rbegin(); it != ex.observers_.rend(); ++it) (*it)->on_block_end(ev);
   }
 
   void bind_ports(std::size_t b, BlockContext& ctx) {

@@ -2,7 +2,8 @@
 // The executor emits events; observers measure. Adding a measurement never touches the
 // scheduling loop. on_block_begin/end are called on the thread that runs the block (callgrind's
 // collection toggle depends on it); in the async model several threads call an observer at once,
-// so observers lock what they share.
+// so observers lock what they share. on_block_begin goes to observers in the order they were
+// added, on_block_end in the reverse order (observers nest around the block).
 #include <cstdint>
 #include <string>
 

@@ -33,7 +33,14 @@ bool run_plot(const std::string& script, const json& data, const fs::path& png) 
   fs::path tmp = png;
   tmp += ".tmp.png";
   write_file_atomic(data_path, data.dump());
-  std::string cmd = "python3 " + shell_quote(py.string()) + " " + shell_quote(data_path.string()) + " " + shell_quote(tmp.string());
+  // Debian's interpreter first: python3-matplotlib is installed for /usr/bin/python3, and a
+  // python3 earlier on the PATH (pyenv, a virtualenv) may lack it. $ADEQUA_PYTHON overrides.
+  std::string python = "python3";
+  if (const char* e = std::getenv("ADEQUA_PYTHON"); e && *e)
+    python = e;
+  else if (fs::exists("/usr/bin/python3"))
+    python = "/usr/bin/python3";
+  std::string cmd = shell_quote(python) + " " + shell_quote(py.string()) + " " + shell_quote(data_path.string()) + " " + shell_quote(tmp.string());
   int rc = std::system(cmd.c_str());
   std::error_code ec;
   fs::remove(data_path, ec);

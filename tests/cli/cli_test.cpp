@@ -33,13 +33,18 @@ fs::path tmp_root() {
 
 Result run_adequa(const std::string& args) {
   fs::path out = tmp_root() / "stdout.txt", err = tmp_root() / "stderr.txt";
-  // "__timeout__ ARGS": SIGINT after 0.6 s, as a user's Ctrl-C would.
-  std::string a = args, prefix;
-  if (a.rfind("__timeout__ ", 0) == 0) {
-    a = a.substr(12);
-    prefix = "timeout --preserve-status -s INT 0.6 ";
+  // "__interrupt__ DIR ARGS": SIGINT, as a user's Ctrl-C would, once DIR/records.csv exists
+  // (the first run is complete), so the test does not depend on the machine's speed.
+  std::string a = args, cmd;
+  if (a.rfind("__interrupt__ ", 0) == 0) {
+    a = a.substr(14);
+    std::string dir = a.substr(0, a.find(' '));
+    a = a.substr(dir.size() + 1);
+    cmd = "bash -c '" + std::string(ADEQUA_BINARY) + " " + a + " >" + out.string() + " 2>" + err.string() +
+          " & pid=$!; for i in $(seq 1 1200); do [ -f " + dir + "/records.csv ] && break; sleep 0.05; done; kill -INT $pid; wait $pid'";
+  } else {
+    cmd = std::string(ADEQUA_BINARY) + " " + a + " >" + out.string() + " 2>" + err.string();
   }
-  std::string cmd = prefix + std::string(ADEQUA_BINARY) + " " + a + " >" + out.string() + " 2>" + err.string();
   int rc = std::system(cmd.c_str());
   return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, adequa::read_text_file(out), adequa::read_text_file(err)};
 }
@@ -141,7 +146,7 @@ TEST(Cli, SigintKeepsCompletedRunsAndResumeFinishesThem) {
   fs::path g = tmp_root() / "gi.json", out = tmp_root() / "interrupted";
   ASSERT_EQ(run_adequa("graph synth --blocks 4 --seed 9 --max-mflop 8 --max-stream-mib 1 --out " + g.string()).code, 0);
   std::string args = "run --graph " + g.string() + " --mode cpu --runs 60 --frames 10 --quiet --out " + out.string();
-  Result r = run_adequa("__timeout__ " + args);
+  Result r = run_adequa("__interrupt__ " + out.string() + " " + args);
   ASSERT_EQ(r.code, 130) << r.err;
   EXPECT_NE(r.err.find("interrupted"), std::string::npos);
   json s = json::parse(adequa::read_text_file(out / "summary.json"));  // complete JSON, never truncated

@@ -1,0 +1,228 @@
+#include "algorithms/hoofr/tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+namespace adequa::hoofr {
+
+Eigen::Vector3d triangulate(const Camera& cam, double x, double y, double d) {
+  const double z = cam.bf() / d;
+  return {(x - cam.cx) * z / cam.fx, (y - cam.cy) * z / cam.fy, z};
+}
+
+Eigen::Isometry3d pose_from_cv(const cv::Mat& rvec, const cv::Mat& tvec) {
+  cv::Mat R;
+  cv::Rodrigues(rvec, R);
+  Eigen::Matrix3d r;
+  Eigen::Vector3d t;
+  cv::cv2eigen(R, r);
+  cv::cv2eigen(tvec, t);
+  Eigen::Isometry3d tcw = Eigen::Isometry3d::Identity();
+  tcw.linear() = r;
+  tcw.translation() = t;
+  return tcw.inverse();
+}
+
+void pose_to_cv(const Eigen::Isometry3d& twc, cv::Mat& rvec, cv::Mat& tvec) {
+  const Eigen::Isometry3d tcw = twc.inverse();
+  cv::Mat R;
+  Eigen::Matrix3d r = tcw.linear();
+  Eigen::Vector3d t = tcw.translation();
+  cv::eigen2cv(r, R);
+  cv::Rodrigues(R, rvec);
+  cv::eigen2cv(t, tvec);
+}
+
+PnpOutcome pnp_ransac(const Camera& cam, const std::vector<cv::Point3f>& obj, const std::vector<cv::Point2f>& img,
+                      const TrackerOptions& o) {
+  PnpOutcome out;
+  if (obj.size() < 6) return out;
+  const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+  cv::Mat rvec, tvec;
+  std::vector<int> inl;
+  // hoofr.md §3.5 step 3: EPnP inside RANSAC, 2 px, confidence 0.99. OpenCV seeds its RANSAC
+  // generator with a constant, so the result depends only on the inputs (§3.8).
+  const bool ok = cv::solvePnPRansac(obj, img, K, cv::noArray(), rvec, tvec, false, o.ransac_iterations,
+                                     float(o.reprojection_px), o.confidence, inl, cv::SOLVEPNP_EPNP);
+  if (!ok || int(inl.size()) < o.min_inliers) {
+    out.inliers = int(inl.size());
+    return out;
+  }
+  std::vector<cv::Point3f> io;
+  std::vector<cv::Point2f> ii;
+  for (int k : inl) {
+    io.push_back(obj[std::size_t(k)]);
+    ii.push_back(img[std::size_t(k)]);
+  }
+  cv::solvePnPRefineLM(io, ii, K, cv::noArray(), rvec, tvec);
+  // Count the inliers of the refined pose.
+  std::vector<cv::Point2f> proj;
+  cv::projectPoints(obj, rvec, tvec, K, cv::noArray(), proj);
+  int n = 0;
+  for (std::size_t k = 0; k < obj.size(); ++k) {
+    const double dx = proj[k].x - img[k].x, dy = proj[k].y - img[k].y;
+    if (dx * dx + dy * dy <= o.reprojection_px * o.reprojection_px) ++n;
+  }
+  out.inliers = n;
+  out.ok = n >= o.min_inliers;
+  out.pose = pose_from_cv(rvec, tvec);
+  return out;
+}
+
+std::vector<MapPoint> Tracker::stereo_points(const FeatureSet& left, const FeatureSet& right, const cv::Mat& li,
+                                             const cv::Mat& ri, ThreadPool* pool) const {
+  std::vector<MapPoint> pts;
+  for (const StereoMatch& m : match_stereo(left, right, li, ri, cam_.fx, opts_.stereo, pool)) {
+    const Keypoint& k = left.keypoints[std::size_t(m.left)];
+    MapPoint p;
+    p.camera = triangulate(cam_, k.x, k.y, m.disparity);
+    if (opts_.max_depth_baselines > 0 && p.camera.z() > opts_.max_depth_baselines * cam_.baseline) continue;
+    p.descriptor = left.descriptors[std::size_t(m.left)];
+    p.octave = k.octave;
+    p.feature = m.left;
+    pts.push_back(p);
+  }
+  return pts;
+}
+
+void Tracker::add_keyframe(std::int64_t frame, double ts, const Eigen::Isometry3d& pose, const FeatureSet& left,
+                           std::vector<MapPoint> pts) {
+  KeyFrame kf;
+  kf.id = int(keyframes_.size());
+  kf.frame = frame;
+  kf.timestamp = ts;
+  kf.pose = pose;
+  kf.features = left;
+  for (MapPoint& p : pts) p.world = pose * p.camera;
+  kf.points = std::move(pts);
+  if (!keyframes_.empty()) {
+    kf.previous = keyframes_.back().id;
+    kf.odometry = keyframes_.back().pose.inverse() * pose;
+  }
+  keyframes_.push_back(std::move(kf));
+  last_keyframe_frame_ = frame;
+}
+
+FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left, const FeatureSet* right,
+                           const cv::Mat& li, const cv::Mat& ri, ThreadPool* pool) {
+  FrameResult r;
+  r.frame = frame;
+  const bool stereo = right && right->size() > 0;
+  std::vector<MapPoint> pts;
+  if (stereo) pts = stereo_points(left, *right, li, ri, pool);
+  r.stereo_points = int(pts.size());
+
+  if (keyframes_.empty()) {
+    // Initialisation needs a stereo pair with enough points; until then the frame is lost at the
+    // origin.
+    if (int(pts.size()) >= opts_.min_inliers) {
+      add_keyframe(frame, ts, Eigen::Isometry3d::Identity(), left, std::move(pts));
+      r.state = TrackState::tracking;
+      r.new_keyframe = true;
+      r.reference = 0;
+      last_ = Eigen::Isometry3d::Identity();
+      velocity_ = Eigen::Isometry3d::Identity();
+      has_last_ = true;
+    }
+    r.pose = last_;
+    return r;
+  }
+
+  // hoofr.md §3.5 step 2: constant-velocity prediction, projection of the local map's points,
+  // grid-restricted search around each projection with the ratio test.
+  const Eigen::Isometry3d predicted = last_ * velocity_;
+  const Eigen::Isometry3d tcw = predicted.inverse();
+  std::vector<const MapPoint*> candidates;
+  std::vector<Descriptor> qd;
+  std::vector<cv::Point2f> qp;
+  const int first = std::max(0, int(keyframes_.size()) - opts_.local_keyframes);
+  for (int k = first; k < int(keyframes_.size()); ++k)
+    for (const MapPoint& p : keyframes_[std::size_t(k)].points) {
+      const Eigen::Vector3d c = tcw * p.world;
+      if (c.z() <= 0.1) continue;
+      const double u = cam_.fx * c.x() / c.z() + cam_.cx, v = cam_.fy * c.y() / c.z() + cam_.cy;
+      if (u < 0 || v < 0 || u >= left.width || v >= left.height) continue;
+      candidates.push_back(&p);
+      qd.push_back(p.descriptor);
+      qp.emplace_back(float(u), float(v));
+    }
+  FeatureGrid grid(left.keypoints, left.width, left.height, opts_.grid_cell);
+  std::vector<Match> matches = match_grid(qd, qp, left, grid, opts_.match, pool);
+  auto build = [&](const std::vector<Match>& ms, const std::vector<const MapPoint*>& src, std::vector<cv::Point3f>& obj,
+                   std::vector<cv::Point2f>& img) {
+    obj.clear();
+    img.clear();
+    for (const Match& m : ms) {
+      const Eigen::Vector3d& X = src[std::size_t(m.query)]->world;
+      obj.emplace_back(float(X.x()), float(X.y()), float(X.z()));
+      const Keypoint& k = left.keypoints[std::size_t(m.train)];
+      img.emplace_back(k.x, k.y);
+    }
+  };
+  std::vector<cv::Point3f> obj;
+  std::vector<cv::Point2f> img;
+  build(matches, candidates, obj, img);
+  PnpOutcome pnp = pnp_ransac(cam_, obj, img, opts_);
+  r.matches = int(matches.size());
+  bool relocalised = false;
+  if (!pnp.ok) {
+    // Relocalisation: brute-force matching against the last keyframes, no prediction.
+    for (int k = int(keyframes_.size()) - 1; k >= first && !pnp.ok; --k) {
+      std::vector<const MapPoint*> src;
+      std::vector<Descriptor> d;
+      for (const MapPoint& p : keyframes_[std::size_t(k)].points) {
+        src.push_back(&p);
+        d.push_back(p.descriptor);
+      }
+      std::vector<Match> ms = match_bruteforce(d, left.descriptors, opts_.match, pool);
+      build(ms, src, obj, img);
+      pnp = pnp_ransac(cam_, obj, img, opts_);
+      r.matches = int(ms.size());
+      relocalised = pnp.ok;
+    }
+  }
+  r.inliers = pnp.inliers;
+  const KeyFrame* ref = &keyframes_.back();
+  if (pnp.ok) {
+    r.pose = pnp.pose;
+    r.state = relocalised ? TrackState::relocalised : TrackState::tracking;
+  } else {
+    r.pose = predicted;
+    r.state = TrackState::lost;
+  }
+  // hoofr.md §3.5 step 4: at least keyframe_interval frames, or inliers below 0.75 x the
+  // reference keyframe's stereo points, provided there are at least min_inliers inliers. A lost
+  // frame with a stereo pair starts a new keyframe at the predicted pose so that tracking recovers.
+  const bool due = frame - last_keyframe_frame_ >= opts_.keyframe_interval ||
+                   double(pnp.inliers) < opts_.keyframe_ratio * double(ref->points.size());
+  if (stereo && int(pts.size()) >= opts_.min_inliers && ((pnp.ok && due) || !pnp.ok)) {
+    add_keyframe(frame, ts, r.pose, left, std::move(pts));
+    r.new_keyframe = true;
+  }
+  ref = &keyframes_.back();
+  r.reference = ref->id;
+  r.relative = ref->pose.inverse() * r.pose;
+  velocity_ = last_.inverse() * r.pose;
+  last_ = r.pose;
+  return r;
+}
+
+void Tracker::apply_correction(const std::map<int, Eigen::Isometry3d>& poses) {
+  if (poses.empty() || keyframes_.empty()) return;
+  // The current pose follows the newest keyframe; the velocity is a relative motion and stays.
+  const KeyFrame& newest = keyframes_.back();
+  const Eigen::Isometry3d rel = newest.pose.inverse() * last_;
+  for (KeyFrame& kf : keyframes_) {
+    auto it = poses.find(kf.id);
+    if (it == poses.end()) continue;
+    const Eigen::Isometry3d delta = it->second * kf.pose.inverse();
+    for (MapPoint& p : kf.points) p.world = delta * p.world;
+    kf.pose = it->second;
+  }
+  last_ = keyframes_.back().pose * rel;
+}
+
+}  // namespace adequa::hoofr

@@ -1,0 +1,129 @@
+#pragma once
+// FB4 and FB5, the experience map (ratslam.md §4).
+//   OdometryAccumulator (FB4): integrates every odometry step into the motion since the current
+//     experience (Δx, Δy, φ, τ) and keeps a plain dead-reckoned pose (§4.1).
+//   ExperienceMap (FB5): the graph of experiences and links — create node, create edge, set node
+//     — and its relaxation (§4.2, §4.3). It owns the map; FB4 sees it only through a snapshot.
+//   GoalPlanner (FB4): goals, Dijkstra over the map (Boost.Graph), the next waypoint (§4.5).
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "algorithms/ratslam/params.hpp"
+#include "algorithms/ratslam/pose_cells.hpp"
+
+namespace adequa::ratslam {
+
+// The motion since the current experience, as FB5 needs it to place a node or a link.
+struct Accumulated {
+  double dx = 0, dy = 0, phi = 0, tau = 0;
+};
+
+// What a SET does to the accumulator (FB5 → FB4, applied before the next odometry step).
+struct AccumulatorReset {
+  bool reset = false;
+  double phi = 0;
+  bool reset_time = false;
+};
+
+class OdometryAccumulator {
+ public:
+  OdometryAccumulator(const ExperienceMapParams& p, Behaviour b);
+  void apply(const AccumulatorReset& r);
+  // §4.1: v [m/s], ω [rad/s] over dt [s].
+  void integrate(double v, double omega, double dt);
+  const Accumulated& accumulated() const { return acc_; }
+  // Dead reckoning from the start (same initial heading), for the odometry trajectory.
+  double x() const { return x_; }
+  double y() const { return y_; }
+  double th() const { return th_; }
+  double time() const { return time_; }  // seconds since the first odometry step
+
+ private:
+  Accumulated acc_;
+  double x_ = 0, y_ = 0, th_ = 0, time_ = 0;
+};
+
+struct Experience {
+  double x = 0, y = 0, th = 0;
+  std::uint32_t vt = 0;
+  std::int64_t frame = 0;  // frame on which it was created
+};
+
+struct Link {
+  std::uint32_t from = 0, to = 0;
+  double d = 0, h = 0, f = 0, t = 0;  // distance, heading to 'to', heading change, time (§4.2)
+};
+
+class ExperienceMap {
+ public:
+  ExperienceMap(const ExperienceMapParams& p, Behaviour b);
+  // Applies an action (§4.2) with the motion accumulated so far; returns what the accumulator
+  // must do. Relaxation runs afterwards (on action frames only with --compat openratslam).
+  AccumulatorReset apply(const ActionResult& a, const Accumulated& acc, std::int64_t frame);
+  // §4.3: exp_loops Gauss–Seidel passes over the links in creation order per experience.
+  void relax();
+  // Frame entry point: apply, then relax when the behaviour says so.
+  AccumulatorReset process(const ActionResult& a, const Accumulated& acc, std::int64_t frame);
+
+  const std::vector<Experience>& experiences() const { return ex_; }
+  const std::vector<Link>& links() const { return links_; }
+  std::uint32_t current() const { return current_; }
+  std::uint64_t loop_closures() const { return loop_closures_; }
+
+  // Exposed for tests: add a node or a link directly.
+  std::uint32_t add_experience(const Experience& e);
+  void add_link(const Link& l);
+
+ private:
+  AccumulatorReset set_current(std::uint32_t id, double rel);
+  Link make_link(std::uint32_t from, std::uint32_t to, const Accumulated& acc, double rel) const;
+
+  ExperienceMapParams p_;
+  Behaviour b_;
+  // State: nodes, links (outgoing lists per node in creation order), the current node.
+  std::vector<Experience> ex_;
+  std::vector<Link> links_;
+  std::vector<std::vector<std::uint32_t>> out_, in_;  // node → link indices
+  std::uint32_t current_ = 0;
+  std::uint64_t loop_closures_ = 0;
+};
+
+// Node poses and link ends as FB4 receives them (a snapshot of the previous frame's map).
+struct MapView {
+  std::span<const Experience> nodes;
+  std::span<const Link> links;
+  std::uint32_t current = 0;
+};
+
+struct NavigationState {
+  std::int64_t goal = -1;      // experience id of the active goal, −1 without one
+  std::int64_t waypoint = -1;  // next experience towards it
+  double subgoal_distance = 0, subgoal_bearing = 0;  // from the current experience
+  std::uint32_t goals_set = 0, reached = 0, timed_out = 0, unreachable = 0, rejected = 0;
+};
+
+class GoalPlanner {
+ public:
+  static constexpr double kGoalRadius = 0.1;      // m, hard-coded in the reference (iRat scale)
+  static constexpr double kWaypointRadius = 0.2;  // m
+  static constexpr std::size_t kMaxGoals = 10;
+  // add_goal(x, y): the nearest experience within 0.1 m; false when none or the list is full.
+  bool add_goal(const MapView& map, double x, double y);
+  // Per odometry step (§4.5): pops reached / timed-out goals, plans when needed, sets the waypoint.
+  void update(const MapView& map, double now);
+  const NavigationState& state() const { return nav_; }
+  std::size_t pending() const { return goals_.size(); }
+  // Dijkstra over the links as an undirected graph with cost t: distance and predecessor per node.
+  static void shortest_paths(const MapView& map, std::uint32_t source, std::vector<double>& dist,
+                             std::vector<std::int64_t>& pred);
+
+ private:
+  std::vector<std::uint32_t> goals_;
+  std::vector<std::int64_t> next_;  // predecessor towards the current node, per experience
+  std::optional<double> timeout_;
+  NavigationState nav_;
+};
+
+}  // namespace adequa::ratslam

@@ -1,0 +1,87 @@
+// adequa dataset synth | info
+#include <iostream>
+#include <memory>
+
+#include "harness/cli/command.hpp"
+#include "harness/data/dataset.hpp"
+#include "harness/data/info.hpp"
+#include "harness/data/synth/generate.hpp"
+#include "harness/util/error.hpp"
+
+namespace adequa::cli {
+namespace {
+
+void register_dataset(CLI::App& app) {
+  CLI::App* ds = subcommand(app, "dataset", "Datasets: render synthetic worlds, inspect folders");
+  ds->require_subcommand(1);
+  {
+    auto* c = ds->add_subcommand("synth", "Render a synthetic street world driven for several laps (stereo KITTI layout or panoramic)");
+    struct Args {
+      std::string kind = "stereo", lighting = "laps", route = "block", noise, out;
+      int frames = 0, laps = 1, width = 0, height = 0;
+      unsigned long long seed = 1;
+      double speed = 0, rate = 10, sensor_noise = 1.0;
+      bool force = false, json = false, quiet = false;
+    };
+    auto a = std::make_shared<Args>();
+    c->add_option("--kind", a->kind, "stereo (KITTI layout) or panoramic (images/ + odometry.csv)")->capture_default_str();
+    c->add_option("--frames", a->frames, "Number of frames (default: the default lap length at --speed)");
+    c->add_option("--laps", a->laps, "Laps of the route (places are revisited from lap 2)")->capture_default_str();
+    c->add_option("--seed", a->seed, "World and noise seed (same seed, same bytes)")->capture_default_str();
+    c->add_option("--speed", a->speed, "Speed in m/s (default 8 stereo, 2 panoramic); the world is sized so that --laps take --frames");
+    c->add_option("--lighting", a->lighting, "none, or laps: gain and gamma change from lap to lap")->capture_default_str();
+    c->add_option("--route", a->route, "block (one city block) or figure8 (two blocks, shared middle road)")->capture_default_str();
+    c->add_option("--width", a->width, "Image width (default 1241 stereo, 600 panoramic)");
+    c->add_option("--height", a->height, "Image height (default 376 stereo, 150 panoramic)");
+    c->add_option("--rate", a->rate, "Frame rate, Hz")->capture_default_str();
+    c->add_option("--odometry-noise", a->noise,
+                  "Panoramic wheel odometry errors: none, or SIGMA_V,SIGMA_OMEGA[,V_SCALE,OMEGA_BIAS] (default 0.05,0.01,0.02,0.005)");
+    c->add_option("--sensor-noise", a->sensor_noise, "Image noise, grey levels (standard deviation)")->capture_default_str();
+    c->add_option("--out", a->out, "Output folder (must not exist or be empty)")->required();
+    c->add_flag("--force", a->force, "Replace an existing output folder");
+    c->add_flag("--quiet", a->quiet, "No progress bar");
+    c->add_flag("--json", a->json, "Print meta.json on standard output");
+    c->callback([a] {
+      synthworld::SynthOptions o;
+      o.kind = synthworld::parse_rig_kind(a->kind);
+      o.frames = a->frames;
+      o.laps = a->laps;
+      o.seed = a->seed;
+      if (a->speed != 0) o.speed = a->speed;
+      o.lighting = a->lighting;
+      o.route = synthworld::parse_route_kind(a->route);
+      o.width = a->width;
+      o.height = a->height;
+      o.rate_hz = a->rate;
+      if (!a->noise.empty()) o.odometry = synthworld::parse_odometry_noise(a->noise);
+      o.sensor_noise = a->sensor_noise;
+      o.force = a->force;
+      o.progress = !a->quiet;
+      json meta = synthworld::generate_dataset(o, a->out);
+      if (a->json) {
+        print_json(meta);
+      } else {
+        std::cout << "wrote " << a->out << ": " << meta["kind"].get<std::string>() << ", " << meta["frames"] << " frames, " << meta["laps"]
+                  << " laps of " << meta["lap_length_m"].get<double>() << " m at " << meta["speed_mps"].get<double>() << " m/s, "
+                  << meta["revisits"].size() << " revisit frames\n";
+      }
+    });
+  }
+  {
+    auto* c = ds->add_subcommand("info", "Show what a dataset folder (KITTI, panoramic) or video holds");
+    auto path = std::make_shared<std::string>();
+    auto js = std::make_shared<bool>(false);
+    c->add_option("PATH", *path, "Dataset folder or video file")->required();
+    c->add_flag("--json", *js, "Machine-readable result");
+    c->callback([path, js] {
+      auto d = open_dataset(*path);
+      json info = dataset_info(*d);
+      if (*js) print_json(info);
+      else std::cout << format_dataset_info(info);
+    });
+  }
+}
+
+}  // namespace
+ADEQUA_COMMANDS(register_dataset);
+}  // namespace adequa::cli

@@ -1,0 +1,506 @@
+// Exact enumeration: exhaustive (the reference for tests) and branch and bound (§6.4).
+//
+// Sync model (and async period without a deadline): the objective depends on the assignment
+// only, so the search enumerates assignments block by block with incremental costs.
+//
+// Async latency/energy (or any objective under a deadline): the search enumerates schedules.
+// Each step places one ready block on one unit at max(inputs arrived, unit free). Every
+// schedule is dominated by one built this way from its start-time order, so the search is exact
+// over all assignments and all orders. Two neighbours placed on different units, the first not
+// an input of the second, give the same schedule in either order, so only the order with
+// increasing (start, block) is kept. B&B adds the lower bounds (b)-(d) of §6.4, the HEFT/PEFT
+// incumbent, and treats identical units as one until used (symmetry).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include <fmt/format.h>
+
+#include "harness/util/signal.hpp"
+#include "partitioner/solve/solver.hpp"
+
+namespace adequa::partition {
+
+namespace {
+
+struct Limits {
+  long long max_nodes;
+  double time_limit_s;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  Termination stop = Termination::Optimal;
+  bool check(long long nodes) {
+    if (stop != Termination::Optimal) return false;
+    if (nodes >= max_nodes) {
+      stop = Termination::NodeLimit;
+      return false;
+    }
+    if ((nodes & 1023) == 0) {
+      if (interrupt_requested()) {
+        stop = Termination::Interrupted;
+        return false;
+      }
+      if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > time_limit_s) {
+        stop = Termination::TimeLimit;
+        return false;
+      }
+    }
+    return true;
+  }
+};
+
+struct Config {
+  bool strong = false;    // B&B bounds and symmetry
+  double incumbent = kInf;
+  Assignment incumbent_a;
+  Schedule incumbent_s;
+};
+
+struct Result {
+  double best = kInf;
+  Assignment a;
+  Schedule s;
+  long long nodes = 0;
+  double root_bound = 0;
+};
+
+double sum_idle(const Problem& p) {
+  double s = 0;
+  for (const auto& u : p.units) s += u.power_idle_w;
+  return s;
+}
+
+// ---------- assignment enumeration (objective = f(assignment)) ----------
+class AssignmentSearch {
+ public:
+  AssignmentSearch(const Problem& p, const Options& o, const Config& c, Limits& lim) : p_(p), o_(o), c_(c), lim_(lim) {
+    B_ = p.num_blocks();
+    S_ = p.num_spaces();
+    idle_ = sum_idle(p);
+    order_ = p.topo;
+    a_.assign(B_, -1);
+    cnt_.assign(p.buffers.size(), std::vector<int>(S_, 0));
+    load_.assign(p.num_units(), 0);
+    groups_ = p.symmetry_groups();
+    used_.assign(p.num_units(), 0);
+    // Per-block cost of each unit in the linear objectives, and the remaining minimum.
+    cost_.assign(B_, std::vector<double>(p.num_units(), kInf));
+    for (int i = 0; i < B_; ++i)
+      for (int u = 0; u < p.num_units(); ++u)
+        if (p.allowed(i, u)) cost_[i][u] = lin_cost(i, u);
+    rest_min_.assign(B_ + 1, 0);
+    rest_worst_.assign(B_ + 1, 0);
+    rest_load_.assign(B_ + 1, 0);
+    for (int k = B_ - 1; k >= 0; --k) {
+      int i = order_[k];
+      double m = kInf, mw = kInf, ml = kInf;
+      for (int u = 0; u < p.num_units(); ++u)
+        if (p.allowed(i, u)) m = std::min(m, cost_[i][u]), mw = std::min(mw, p.w[i][u]), ml = std::min(ml, p.activation[i] * p.w[i][u]);
+      rest_min_[k] = rest_min_[k + 1] + m;
+      rest_worst_[k] = rest_worst_[k + 1] + mw;
+      rest_load_[k] = rest_load_[k + 1] + ml;
+    }
+    res_.best = c.incumbent;
+    res_.a = c.incumbent_a;
+  }
+
+  Result run() {
+    res_.root_bound = bound(0);
+    dfs(0, 0.0, 0.0);
+    res_.nodes = nodes_;
+    return res_;
+  }
+
+ private:
+  bool period_mode() const { return o_.model == Model::Async; }
+  double lin_cost(int i, int u) const {
+    double c = p_.activation[i] * p_.w[i][u];
+    if (o_.objective == Objective::Energy) c *= p_.units[u].power_active_w - p_.units[u].power_idle_w + idle_;
+    return c;
+  }
+  double copy_weight() const { return o_.objective == Objective::Energy ? idle_ : 1.0; }
+  double bound(int k) const {
+    if (period_mode()) {
+      double mx = 0, tot = rest_load_[k];
+      for (double l : load_) mx = std::max(mx, l), tot += l;
+      return std::max(mx, tot / p_.num_units());
+    }
+    return partial_ + rest_min_[k];
+  }
+
+  // Copy costs added by assigning block i to space sp, for both objective and worst-case views.
+  void copy_delta(int i, int sp, double& dobj, double& dworst, int sign) {
+    // As a consumer: buffers whose producer is placed and not yet shipped to sp.
+    auto consumer = [&](int b) {
+      int pr = p_.buffers[b].producer;
+      if (a_[pr] < 0 || pr == i) return;
+      int from = p_.space_of(a_[pr]);
+      if (from == sp) return;
+      int& c = cnt_[b][sp];
+      if (sign > 0 ? c == 0 : c == 1) {
+        double t = p_.xfer_ms(b, from, sp);
+        dobj += sign * copy_weight() * p_.activation[pr] * t;
+        dworst += sign * t;
+      }
+    };
+    for (int b : p_.in_buffers[i]) consumer(b);
+    for (int b : delayed_in_[i]) consumer(b);
+    // As a producer: spaces that consumers placed earlier already need.
+    if (sign > 0)
+      for (int b : p_.out_buffers[i])
+        for (int s = 0; s < S_; ++s)
+          if (s != sp && cnt_[b][s] > 0) {
+            double t = p_.xfer_ms(b, sp, s);
+            dobj += copy_weight() * p_.activation[i] * t;
+            dworst += t;
+          }
+  }
+  void count(int i, int sp, int d) {
+    for (int b : p_.in_buffers[i]) cnt_[b][sp] += d;
+    for (int b : delayed_in_[i]) cnt_[b][sp] += d;
+  }
+
+  void leaf() {
+    double val;
+    if (period_mode()) {
+      val = async_period(p_, a_);
+      if (o_.objective != Objective::Period) val = kInf;  // not used: async latency goes to ScheduleSearch
+    } else {
+      val = partial_;
+      if (o_.deadline_ms && worst_ > *o_.deadline_ms * (1 + 1e-9)) return;
+    }
+    if (val < res_.best - 1e-12 * std::max(1.0, std::abs(val))) {
+      res_.best = val;
+      res_.a = a_;
+    }
+  }
+
+  void dfs(int k, double, double) {
+    if (!lim_.check(++nodes_)) return;
+    if (k == B_) {
+      leaf();
+      return;
+    }
+    if (bound(k) >= res_.best - 1e-12 * std::max(1.0, std::abs(res_.best))) return;
+    if (!period_mode() && o_.deadline_ms && worst_ + rest_worst_[k] > *o_.deadline_ms * (1 + 1e-9)) return;
+    int i = order_[k];
+    for (int u = 0; u < p_.num_units(); ++u) {
+      if (!p_.allowed(i, u)) continue;
+      if (c_.strong && !used_[u] && groups_[u] != u) {
+        bool earlier_free = false;
+        for (int v = 0; v < u; ++v) earlier_free = earlier_free || (groups_[v] == groups_[u] && !used_[v]);
+        if (earlier_free) continue;
+      }
+      int sp = p_.space_of(u);
+      double dobj = 0, dworst = 0;
+      if (!period_mode()) copy_delta(i, sp, dobj, dworst, +1);
+      count(i, sp, +1);
+      a_[i] = u;
+      ++used_[u];
+      double dl = p_.activation[i] * p_.w[i][u];
+      load_[u] += dl;
+      partial_ += cost_[i][u] + dobj;
+      worst_ += p_.w[i][u] + dworst;
+      dfs(k + 1, 0, 0);
+      partial_ -= cost_[i][u] + dobj;
+      worst_ -= p_.w[i][u] + dworst;
+      load_[u] -= dl;
+      --used_[u];
+      a_[i] = -1;
+      count(i, sp, -1);
+      if (lim_.stop != Termination::Optimal) return;
+    }
+  }
+
+ public:
+  void init_delayed() {
+    delayed_in_.assign(B_, {});
+    for (int b = 0; b < int(p_.buffers.size()); ++b)
+      for (int c : p_.buffers[b].delayed_consumers) delayed_in_[c].push_back(b);
+  }
+
+ private:
+  const Problem& p_;
+  const Options& o_;
+  const Config& c_;
+  Limits& lim_;
+  int B_ = 0, S_ = 0;
+  double idle_ = 0;
+  std::vector<int> order_;
+  Assignment a_;
+  std::vector<std::vector<int>> cnt_;
+  std::vector<std::vector<int>> delayed_in_;
+  std::vector<double> load_;
+  std::vector<int> groups_, used_;
+  std::vector<std::vector<double>> cost_;
+  std::vector<double> rest_min_, rest_worst_, rest_load_;
+  double partial_ = 0, worst_ = 0;
+  long long nodes_ = 0;
+  Result res_;
+};
+
+// ---------- schedule enumeration (async latency, energy, or under a deadline) ----------
+class ScheduleSearch {
+ public:
+  ScheduleSearch(const Problem& p, const Options& o, const Config& c, Limits& lim) : p_(p), o_(o), c_(c), lim_(lim) {
+    B_ = p.num_blocks();
+    U_ = p.num_units();
+    idle_ = sum_idle(p);
+    a_.assign(B_, -1);
+    start_.assign(B_, 0);
+    finish_.assign(B_, 0);
+    free_.assign(U_, 0);
+    used_.assign(U_, 0);
+    load_.assign(U_, 0);
+    waiting_.resize(B_);
+    for (int i = 0; i < B_; ++i) waiting_[i] = int(p.preds[i].size());
+    groups_ = p.symmetry_groups();
+    wmin_.resize(B_);
+    emin_.resize(B_);
+    for (int i = 0; i < B_; ++i) {
+      wmin_[i] = p.min_w(i);
+      double e = kInf;
+      for (int u = 0; u < U_; ++u)
+        if (p.allowed(i, u)) e = std::min(e, p.activation[i] * p.w[i][u] * (p.units[u].power_active_w - p.units[u].power_idle_w));
+      emin_[i] = e;
+    }
+    // Bottom levels with minimum costs and no copies (§6.4 b).
+    bl_.assign(B_, 0);
+    for (auto it = p.topo.rbegin(); it != p.topo.rend(); ++it) {
+      int i = *it;
+      double m = 0;
+      for (int s : p.succs[i]) m = std::max(m, bl_[s]);
+      bl_[i] = wmin_[i] + m;
+    }
+    is_pred_.assign(B_, std::vector<char>(B_, 0));
+    for (int i = 0; i < B_; ++i)
+      for (int pr : p.preds[i]) is_pred_[pr][i] = 1;
+    // Branch on ready blocks by decreasing upward rank (B&B), else by index.
+    prio_.resize(B_);
+    if (c.strong) {
+      auto ru = upward_rank(p, o.rank);
+      std::vector<int> idx(B_);
+      std::iota(idx.begin(), idx.end(), 0);
+      std::stable_sort(idx.begin(), idx.end(), [&](int x, int y) { return ru[x] > ru[y]; });
+      for (int k = 0; k < B_; ++k) prio_[idx[k]] = k;
+    } else {
+      std::iota(prio_.begin(), prio_.end(), 0);
+    }
+    tl_.assign(B_, 0);
+    res_.best = c.incumbent;
+    res_.a = c.incumbent_a;
+    res_.s = c.incumbent_s;
+  }
+
+  Result run() {
+    res_.root_bound = value_bound();
+    dfs(0, -1);
+    res_.nodes = nodes_;
+    return res_;
+  }
+
+ private:
+  double ready_on(int i, int u) const {
+    double r = 0;
+    int sp = p_.space_of(u);
+    for (int b : p_.in_buffers[i]) {
+      int pr = p_.buffers[b].producer;
+      r = std::max(r, finish_[pr] + p_.xfer_ms(b, p_.space_of(a_[pr]), sp));
+    }
+    return r;
+  }
+  // Lower bound on the makespan of every completion of the current partial schedule.
+  double makespan_bound() {
+    if (!c_.strong) return mk_;
+    double lb = mk_;
+    double rest = 0, ends = 0;
+    for (int u = 0; u < U_; ++u) ends += free_[u];
+    for (int i : p_.topo) {
+      if (a_[i] >= 0) continue;
+      double t = 0;
+      for (int pr : p_.preds[i]) t = std::max(t, a_[pr] >= 0 ? finish_[pr] : tl_[pr] + wmin_[pr]);
+      // It goes after the current end of one of its allowed units.
+      double mf = kInf;
+      for (int u = 0; u < U_; ++u)
+        if (p_.allowed(i, u)) mf = std::min(mf, free_[u]);
+      tl_[i] = std::max(t, mf);
+      lb = std::max(lb, tl_[i] + bl_[i]);
+      rest += wmin_[i];
+    }
+    return std::max(lb, (ends + rest) / U_);  // (c): every unit's final end is at least its work
+  }
+  double value_bound() {
+    double mk = makespan_bound();
+    last_mk_bound_ = mk;
+    if (o_.objective == Objective::Latency) return mk;
+    if (o_.objective == Objective::Energy) {
+      double e = energy_;
+      for (int i = 0; i < B_; ++i)
+        if (a_[i] < 0) e += emin_[i];
+      return e + mk * idle_;
+    }
+    double mx = 0;
+    for (double l : load_) mx = std::max(mx, l);
+    return mx;
+  }
+  void leaf() {
+    double val = o_.objective == Objective::Latency  ? mk_
+                 : o_.objective == Objective::Energy ? energy_ + mk_ * idle_
+                                                     : async_period(p_, a_);
+    if (o_.deadline_ms && mk_ > *o_.deadline_ms * (1 + 1e-9)) return;
+    if (val < res_.best - 1e-12 * std::max(1.0, std::abs(val))) {
+      res_.best = val;
+      res_.a = a_;
+      res_.s.tasks.clear();
+      for (int i = 0; i < B_; ++i) res_.s.tasks.push_back({i, a_[i], start_[i], finish_[i]});
+      res_.s.makespan = mk_;
+      res_.s.transfers.clear();
+      int S = p_.num_spaces();
+      for (int b = 0; b < int(p_.buffers.size()); ++b) {
+        int pr = p_.buffers[b].producer, from = p_.space_of(a_[pr]);
+        std::vector<char> need(S, 0);
+        for (int c : p_.buffers[b].consumers) need[p_.space_of(a_[c])] = 1;
+        for (int sp = 0; sp < S; ++sp)
+          if (need[sp] && sp != from) res_.s.transfers.push_back({b, from, sp, finish_[pr], finish_[pr] + p_.xfer_ms(b, from, sp)});
+      }
+    }
+  }
+
+  void dfs(int placed, int prev) {
+    if (!lim_.check(++nodes_)) return;
+    if (placed == B_) {
+      leaf();
+      return;
+    }
+    double vb = value_bound();
+    if (vb >= res_.best - 1e-12 * std::max(1.0, std::abs(res_.best))) return;
+    if (o_.deadline_ms && last_mk_bound_ > *o_.deadline_ms * (1 + 1e-9)) return;
+    // Children: ready blocks x allowed units.
+    struct Child {
+      int i, u;
+      double st;
+    };
+    std::vector<Child> kids;
+    for (int i = 0; i < B_; ++i) {
+      if (a_[i] >= 0 || waiting_[i]) continue;
+      for (int u = 0; u < U_; ++u) {
+        if (!p_.allowed(i, u)) continue;
+        if (c_.strong && !used_[u] && groups_[u] != u) {
+          bool earlier_free = false;
+          for (int v = 0; v < u; ++v) earlier_free = earlier_free || (groups_[v] == groups_[u] && !used_[v]);
+          if (earlier_free) continue;
+        }
+        double st = std::max(ready_on(i, u), free_[u]);
+        if (prev >= 0 && a_[prev] != u && !is_pred_[prev][i]) {
+          // Canonical order of independent neighbours: increasing (start, block).
+          if (start_[prev] > st || (start_[prev] == st && prev > i)) continue;
+        }
+        kids.push_back({i, u, st});
+      }
+    }
+    if (c_.strong)
+      std::sort(kids.begin(), kids.end(), [&](const Child& x, const Child& y) {
+        double fx = x.st + p_.w[x.i][x.u], fy = y.st + p_.w[y.i][y.u];
+        if (prio_[x.i] != prio_[y.i]) return prio_[x.i] < prio_[y.i];
+        return fx < fy;
+      });
+    for (const auto& k : kids) {
+      int i = k.i, u = k.u;
+      double en = k.st + p_.w[i][u];
+      double old_free = free_[u], old_mk = mk_;
+      a_[i] = u;
+      start_[i] = k.st;
+      finish_[i] = en;
+      free_[u] = en;
+      mk_ = std::max(mk_, en);
+      ++used_[u];
+      double de = p_.activation[i] * p_.w[i][u] * (p_.units[u].power_active_w - p_.units[u].power_idle_w);
+      energy_ += de;
+      load_[u] += p_.activation[i] * p_.w[i][u];
+      for (int s : p_.succs[i]) --waiting_[s];
+      dfs(placed + 1, i);
+      for (int s : p_.succs[i]) ++waiting_[s];
+      load_[u] -= p_.activation[i] * p_.w[i][u];
+      energy_ -= de;
+      --used_[u];
+      mk_ = old_mk;
+      free_[u] = old_free;
+      a_[i] = -1;
+      if (lim_.stop != Termination::Optimal) return;
+    }
+  }
+
+  const Problem& p_;
+  const Options& o_;
+  const Config& c_;
+  Limits& lim_;
+  int B_ = 0, U_ = 0;
+  double idle_ = 0;
+  Assignment a_;
+  std::vector<double> start_, finish_, free_, load_, wmin_, emin_, bl_, tl_;
+  std::vector<int> used_, waiting_, groups_, prio_;
+  std::vector<std::vector<char>> is_pred_;
+  double mk_ = 0, energy_ = 0, last_mk_bound_ = 0;
+  long long nodes_ = 0;
+  Result res_;
+};
+
+bool assignment_only(const Options& o) {
+  return o.model == Model::Sync || (o.objective == Objective::Period && !o.deadline_ms);
+}
+
+Summary run_search(const Problem& p, const Options& o, const Config& cfg, const std::string& what) {
+  Limits lim{o.max_nodes, o.time_limit_s};
+  Result r;
+  if (assignment_only(o)) {
+    AssignmentSearch s(p, o, cfg, lim);
+    s.init_delayed();
+    r = s.run();
+  } else {
+    ScheduleSearch s(p, o, cfg, lim);
+    r = s.run();
+  }
+  Summary sum;
+  sum.nodes = r.nodes;
+  sum.lower_bound = r.root_bound;
+  bool complete = lim.stop == Termination::Optimal;
+  if (!r.a.empty()) {
+    sum.assignment = r.a;
+    if (!assignment_only(o)) sum.schedule = r.s;
+    sum.optimal = complete;
+    sum.termination = complete ? Termination::Optimal : lim.stop;
+    sum.message = complete ? what + ": search complete, optimum proven" : what + ": stopped (" + to_string(lim.stop) + "), best found kept";
+  } else {
+    sum.termination = complete ? Termination::Infeasible : lim.stop;
+    sum.message = complete ? what + ": search complete, no mapping meets the deadline" : what + ": stopped (" + to_string(lim.stop) + ") before finding a mapping";
+  }
+  return sum;
+}
+
+}  // namespace
+
+Summary solve_exhaustive(const Problem& p, const Options& o) {
+  Config cfg;
+  return run_search(p, o, cfg, assignment_only(o) ? "exhaustive over assignments" : "exhaustive over assignments and orders");
+}
+
+Summary solve_bnb(const Problem& p, const Options& o) {
+  Config cfg;
+  cfg.strong = true;
+  // Incumbent: the better of HEFT and PEFT that meets the deadline (§6.4).
+  for (auto* f : {&solve_heft, &solve_peft}) {
+    Summary h = f(p, o);
+    h.solver = "seed";
+    Options oo = o;
+    finish_summary(p, oo, h);
+    if (h.feasible && h.objective_value < cfg.incumbent) {
+      cfg.incumbent = h.objective_value * (1 + 1e-12) + 1e-15;  // keep an equal-valued exact optimum findable
+      cfg.incumbent_a = h.assignment;
+      cfg.incumbent_s = h.schedule;
+    }
+  }
+  Summary s = run_search(p, o, cfg, "branch and bound (seeded by HEFT/PEFT)");
+  return s;
+}
+
+}  // namespace adequa::partition

@@ -1,0 +1,85 @@
+#pragma once
+// Mapping search, Ceres style: Options in, Summary out. Exact solvers (exhaustive, mincut, milp,
+// bnb) and heuristics (heft, peft, anneal) over one Problem; every schedule a solver returns has
+// passed check_schedule. partitioning.md §2-§6.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "harness/model/mapping.hpp"
+#include "harness/util/json.hpp"
+#include "partitioner/cost/problem.hpp"
+#include "partitioner/schedule/schedule.hpp"
+
+namespace adequa::partition {
+
+struct Options {
+  std::string solver = "heft";  // exhaustive, mincut, milp, bnb, heft, peft, anneal
+  Model model = Model::Async;
+  Objective objective = Objective::Latency;
+  std::optional<double> deadline_ms;  // worst-case frame latency (sync) or makespan (async) <= this
+  double time_limit_s = 60;           // exact solvers stop here and say so (optimal = false)
+  long long max_nodes = 200'000'000;  // exhaustive and bnb
+  int max_exhaustive_blocks = 20;     // exhaustive refuses larger problems
+  long long anneal_iterations = 0;    // 0: chosen from the problem size (deterministic)
+  unsigned seed = 1;                  // anneal
+  RankOptions rank;                   // averaging choices of the list schedulers (§1.3)
+};
+
+enum class Termination { Optimal, Heuristic, NodeLimit, TimeLimit, Interrupted, Infeasible };
+std::string to_string(Termination t);
+
+struct Summary {
+  std::string solver;
+  Model model = Model::Async;
+  Objective objective = Objective::Latency;
+  bool feasible = false;  // a mapping was found (and meets the deadline, if any)
+  Assignment assignment;
+  Schedule schedule;
+  Evaluation eval;
+  double objective_value = 0;
+  bool optimal = false;  // optimality proven
+  std::optional<double> lower_bound;
+  long long nodes = 0;   // search nodes (exhaustive, bnb), branch-and-bound nodes (milp), iterations (anneal)
+  double time_s = 0;
+  Termination termination = Termination::Heuristic;
+  std::string message;  // why it stopped
+
+  std::string BriefReport() const;                     // one line
+  std::string FullReport(const Problem& p) const;      // per-block table, transfers, figures
+};
+
+std::vector<std::string> solver_names();
+// Empty when `solver` applies to this problem and options; otherwise why not.
+std::string not_applicable(const std::string& solver, const Problem& p, const Options& o);
+// Throws InputError for an unknown solver, one that does not apply, or a deadline no mapping can
+// meet (proven by a lower bound or by an exact solver).
+Summary solve(const Problem& p, const Options& o);
+
+// The individual solvers (solve() dispatches and finishes: schedule, evaluation, checker).
+Summary solve_exhaustive(const Problem& p, const Options& o);
+Summary solve_mincut(const Problem& p, const Options& o);
+Summary solve_milp(const Problem& p, const Options& o);
+Summary solve_bnb(const Problem& p, const Options& o);
+Summary solve_heft(const Problem& p, const Options& o);
+Summary solve_peft(const Problem& p, const Options& o);
+Summary solve_anneal(const Problem& p, const Options& o);
+
+// A lower bound on the worst-case frame latency of any mapping (for infeasible deadlines).
+double latency_lower_bound(const Problem& p, Model m);
+// Fills schedule (when empty) and evaluation, checks the schedule (std::logic_error when invalid),
+// and applies the deadline. Every solver's result goes through it.
+void finish_summary(const Problem& p, const Options& o, Summary& s);
+
+// Mapping (adequa.mapping/1) with the fields of the issue: assignment, split, objective,
+// objective_value, optimal, solver, schedule, transfers, inputs. Deterministic: no wall times.
+json mapping_json(const Problem& p, const Summary& s, const Options& o, const json& inputs);
+Mapping to_mapping(const Problem& p, const Summary& s);
+// Reads an assignment from a Mapping (evaluate a given mapping); InputError naming the block.
+Assignment assignment_from(const Problem& p, const Mapping& m, const std::string& where);
+
+// One row per applicable solver on the same problem (`--solver all`).
+std::string comparison_table(const Problem& p, const std::vector<std::pair<std::string, Summary>>& rows,
+                             const std::vector<std::pair<std::string, std::string>>& skipped);
+
+}  // namespace adequa::partition

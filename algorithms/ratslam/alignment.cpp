@@ -1,5 +1,7 @@
 #include "algorithms/ratslam/alignment.hpp"
 
+#include "harness/eval/metrics.hpp"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -12,8 +14,6 @@ Eigen::Vector2d Similarity2D::apply(const Eigen::Vector2d& p) const {
 
 Similarity2D fit_similarity(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst) {
   if (src.size() != dst.size() || src.size() < 2) throw std::invalid_argument("fit_similarity: needs two point sets of equal size >= 2");
-  // Least squares in the complex plane: with centred points a_i, b_i, the best s·e^{iθ} is
-  // Σ conj(a_i)·b_i / Σ |a_i|² (the 2-D case of Umeyama's closed form).
   Eigen::Vector2d ma = Eigen::Vector2d::Zero(), mb = Eigen::Vector2d::Zero();
   for (std::size_t i = 0; i < src.size(); ++i) {
     ma += src[i];
@@ -21,22 +21,23 @@ Similarity2D fit_similarity(const std::vector<Eigen::Vector2d>& src, const std::
   }
   ma /= double(src.size());
   mb /= double(dst.size());
-  double re = 0, im = 0, norm = 0;
-  for (std::size_t i = 0; i < src.size(); ++i) {
-    const Eigen::Vector2d a = src[i] - ma, b = dst[i] - mb;
-    re += a.x() * b.x() + a.y() * b.y();
-    im += a.x() * b.y() - a.y() * b.x();
-    norm += a.squaredNorm();
-  }
+  double spread = 0;
+  for (const auto& a : src) spread += (a - ma).squaredNorm();
   Similarity2D s;
-  if (norm == 0) {  // a degenerate source (all points equal) has no scale: a translation only
+  if (spread == 0) {  // a degenerate source (all points equal) has no scale: a translation only
     s.translation = mb - ma;
     return s;
   }
-  s.scale = std::hypot(re, im) / norm;
-  s.rotation = std::atan2(im, re);
-  s.translation = Eigen::Vector2d::Zero();
-  s.translation = mb - s.apply(ma);
+  // The planar similarity of harness/eval (Umeyama restricted to rotations about z).
+  std::vector<Eigen::Vector3d> model, data;
+  for (std::size_t i = 0; i < src.size(); ++i) {
+    model.emplace_back(src[i].x(), src[i].y(), 0.0);
+    data.emplace_back(dst[i].x(), dst[i].y(), 0.0);
+  }
+  const eval::Alignment a = eval::align_points(model, data, eval::AlignMode::Sim2);
+  s.scale = a.s;
+  s.rotation = std::atan2(a.R(1, 0), a.R(0, 0));
+  s.translation = a.t.head<2>();
   return s;
 }
 

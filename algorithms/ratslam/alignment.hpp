@@ -1,7 +1,6 @@
 #pragma once
-// 2-D similarity alignment (rotation, translation, scale; the closed form of Umeyama's method in 2-D) and the
-// RMSE after it, used for map_error_m and odometry_error_m. Local to RatSLAM until harness/eval
-// offers one.
+// 2-D similarity alignment (rotation, translation, scale) and the RMSE after it, used for
+// map_error_m and odometry_error_m: a thin adapter over harness/eval's planar Umeyama fit.
 #include <Eigen/Core>
 #include <vector>
 

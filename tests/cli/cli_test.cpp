@@ -154,8 +154,14 @@ TEST(Cli, SigintKeepsCompletedRunsAndResumeFinishesThem) {
   int complete = s["runs_complete"];
   ASSERT_GE(complete, 1);
   ASSERT_LT(complete, 60);
-  EXPECT_EQ(s["runs"].back()["status"], "partial");
-  EXPECT_TRUE(fs::exists(out / "records.partial.csv"));
+  // The signal lands inside a run (that run is "partial", its rows in records.partial.csv) or,
+  // rarely, between two runs (no partial run at all).
+  if (s["runs"].back()["status"] == "partial") {
+    EXPECT_TRUE(fs::exists(out / "records.partial.csv"));
+    EXPECT_EQ(int(s["runs"].size()), complete + 1);
+  } else {
+    EXPECT_EQ(int(s["runs"].size()), complete);
+  }
   json t = json::parse(adequa::read_text_file(out / "trace.json"));
   EXPECT_FALSE(t["traceEvents"].empty());
 

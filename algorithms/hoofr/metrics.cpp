@@ -1,9 +1,8 @@
 #include "algorithms/hoofr/metrics.hpp"
 
 #include <cmath>
-#include <numbers>
 
-#include <Eigen/SVD>
+#include "harness/eval/metrics.hpp"
 
 namespace adequa::hoofr {
 
@@ -36,42 +35,26 @@ TrajectoryMetrics evaluate_trajectory(const std::vector<Eigen::Isometry3d>& gt, 
       ++cnt;
     }
   m.translation_percent = cnt ? 100.0 * acc / cnt : 0.0;
-  // §5.2: Horn/Umeyama without scale.
-  Eigen::Vector3d mm = Eigen::Vector3d::Zero(), dm = Eigen::Vector3d::Zero();
+  // §5.2 and §5.1 through harness/eval: SE(3) Horn/Umeyama alignment, then the KITTI devkit's
+  // segment errors (every 10th frame, 100..800 m).
+  std::vector<Eigen::Vector3d> model, data;
   for (std::size_t i = 0; i < n; ++i) {
-    mm += est[i].translation();
-    dm += gt[i].translation();
+    model.push_back(est[i].translation());
+    data.push_back(gt[i].translation());
   }
-  mm /= double(n);
-  dm /= double(n);
-  Eigen::Matrix3d W = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < n; ++i) W += (est[i].translation() - mm) * (gt[i].translation() - dm).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(W.transpose(), Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) S(2, 2) = -1;
-  const Eigen::Matrix3d R = svd.matrixU() * S * svd.matrixV().transpose();
-  const Eigen::Vector3d t = dm - R * mm;
-  double se = 0;
-  for (std::size_t i = 0; i < n; ++i) se += (R * est[i].translation() + t - gt[i].translation()).squaredNorm();
-  m.ate_rmse = std::sqrt(se / double(n));
+  if (n >= 3) {
+    const eval::Alignment a = eval::align_points(model, data, eval::AlignMode::SE3);
+    double se = 0;
+    for (std::size_t i = 0; i < n; ++i) se += (a.apply(model[i]) - data[i]).squaredNorm();
+    m.ate_rmse = std::sqrt(se / double(n));
+  }
   m.ate_percent = m.path_length > 0 ? 100.0 * m.ate_rmse / m.path_length : 0.0;
-  // §5.1: KITTI segments from every 10th frame, lengths 100..800 m.
-  double tsum = 0, rsum = 0;
-  for (std::size_t f = 0; f < n; f += 10)
-    for (int L = 100; L <= 800; L += 100) {
-      std::size_t l = f;
-      while (l < n && dist[l] <= dist[f] + L) ++l;
-      if (l >= n) continue;
-      const Eigen::Isometry3d dP = gt[f].inverse() * gt[l], dQ = est[f].inverse() * est[l];
-      const Eigen::Isometry3d E = dQ.inverse() * dP;
-      const double r = std::acos(std::clamp((E.linear().trace() - 1.0) / 2.0, -1.0, 1.0));
-      tsum += E.translation().norm() / L;
-      rsum += r / L;
-      ++m.kitti_segments;
-    }
+  const std::vector<Eigen::Isometry3d> g(gt.begin(), gt.begin() + std::ptrdiff_t(n)), e(est.begin(), est.begin() + std::ptrdiff_t(n));
+  const eval::KittiResult k = eval::compute_kitti(g, e);
+  m.kitti_segments = k.segments.size();
   if (m.kitti_segments) {
-    m.kitti_t_err = 100.0 * tsum / double(m.kitti_segments);
-    m.kitti_r_err = rsum / double(m.kitti_segments) * 180.0 / std::numbers::pi * 100.0;
+    m.kitti_t_err = k.t_err_percent;
+    m.kitti_r_err = k.r_err_deg_per_100m;
   }
   return m;
 }

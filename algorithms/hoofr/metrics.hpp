@@ -1,7 +1,7 @@
 #pragma once
-// Trajectory metrics of hoofr.md §5 computed in this folder (harness/eval did not exist when
-// HOOFR-SLAM was written): KITTI segment errors (§5.1), ATE after SE(3) Horn/Umeyama alignment
-// (§5.2) and the end-point drift used on short sequences.
+// The trajectory metrics a HOOFR-SLAM run reports (hoofr.md §5): KITTI segment errors (§5.1) and
+// ATE after SE(3) Horn/Umeyama alignment (§5.2), both from harness/eval, plus the end-point drift
+// and per-frame translation error used on short sequences.
 #include <vector>
 
 #include <Eigen/Geometry>

@@ -181,6 +181,7 @@ json Graph::to_json() const {
     if (!b.functions.empty()) jb["functions"] = b.functions;
     if (b.splittable) jb["splittable"] = true;
     if (b.activation != 1.0) jb["activation"] = b.activation;
+    if (b.io) jb["io"] = true;
     if (!b.params.empty()) jb["params"] = b.params;
     j["blocks"].push_back(jb);
   }
@@ -211,7 +212,7 @@ Graph Graph::from_json(const json& j, const std::string& where) {
   bl.require_array();
   for (std::size_t i = 0; i < bl.size(); ++i) {
     JsonView b = bl.at(i);
-    b.allow_only({"id", "group", "kinds", "inputs", "outputs", "functions", "splittable", "activation", "params", "comment"});
+    b.allow_only({"id", "group", "kinds", "inputs", "outputs", "functions", "splittable", "activation", "io", "params", "comment"});
     BlockSpec s;
     s.id = b.at("id").get_string();
     s.group = b.string_or("group", s.id);
@@ -227,6 +228,7 @@ Graph Graph::from_json(const json& j, const std::string& where) {
     }
     s.splittable = b.bool_or("splittable", false);
     s.activation = b.number_or("activation", 1.0);
+    s.io = b.bool_or("io", false);
     if (b.has("params")) {
       b.at("params").require_object();
       s.params = b.at("params").value();

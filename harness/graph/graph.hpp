@@ -21,6 +21,9 @@ struct BlockSpec {
   std::vector<std::string> functions;         // sub-function names (callgrind attribution)
   bool splittable = false;                    // data-parallel: may be split between units
   double activation = 1.0;                    // fraction of frames on which the block does work
+  // Harness I/O: the block reads the dataset or collects the outputs; it is not part of the
+  // algorithm, so Table I leaves it out of the shares (the paper's FBs add to 100 % alone).
+  bool io = false;
   json params = json::object();               // block parameters for generic blocks (synthetic workload)
 
   bool declares_ports() const { return !inputs.empty() || !outputs.empty(); }

@@ -29,6 +29,7 @@ json Profile::to_json() const {
     if (!b.functions.empty()) jb["functions"] = b.functions;
     if (b.calls) jb["calls"] = b.calls;
     if (b.activation != 1.0) jb["activation"] = b.activation;
+    if (b.io) jb["io"] = true;
     j["blocks"][id] = jb;
   }
   j["meta"] = meta;
@@ -101,7 +102,8 @@ Profile Profile::from_json(const json& j, const std::string& where) {
       } else if (k == "activation") {
         bp.activation = b.at(k).get_number();
         if (bp.activation <= 0 || bp.activation > 1) b.at(k).fail("a fraction in (0, 1]");
-      } else bp.extra[k] = kv.value();
+      } else if (k == "io") bp.io = b.at(k).get_bool();
+      else bp.extra[k] = kv.value();
     }
     p.blocks[it.key()] = std::move(bp);
   }

@@ -30,6 +30,7 @@ struct BlockProfile {
   std::map<std::string, std::map<std::string, std::uint64_t>> functions;  // sub-function -> events
   std::uint64_t calls = 0;
   double activation = 1.0;
+  bool io = false;  // harness I/O block (BlockSpec::io): outside Table I's shares
   json extra = json::object();
 };
 

@@ -277,14 +277,21 @@ Attribution attribute_by_map(const Loaded& loaded, const std::vector<BlockPatter
 // ---------------------------------------------------------------------------------------------
 
 void recompute_shares(Profile& p) {
-  std::map<std::string, std::uint64_t> total;
+  // Shares are of the algorithm's blocks; a harness I/O block's share is of everything collected
+  // (algorithm + I/O), so that it says how much the harness cost without distorting the FBs'.
+  std::map<std::string, std::uint64_t> total, all;
   for (const auto& [id, b] : p.blocks)
-    for (const auto& [e, n] : b.events) total[e] += n;
+    for (const auto& [e, n] : b.events) {
+      all[e] += n;
+      if (!b.io) total[e] += n;
+    }
   for (auto& [id, b] : p.blocks) {
     if (b.events.empty()) continue;
     json shares = json::object();
-    for (const auto& [e, n] : b.events) shares[e] = pct(n, total[e]);
-    b.extra["shares"] = shares;
+    for (const auto& [e, n] : b.events) shares[e] = pct(n, b.io ? all[e] : total[e]);
+    b.extra.erase("shares_of_all");
+    b.extra[b.io ? "shares_of_all" : "shares"] = shares;
+    if (b.io) b.extra.erase("shares");
     json mr = json::object();
     const auto& m = b.events;
     if (has(m, "I1mr")) mr["I1"] = rate(ev(m, "I1mr"), ev(m, "Ir"));
@@ -300,11 +307,13 @@ void recompute_shares(Profile& p) {
   }
 }
 
-Profile to_profile(const Attribution& a, const std::map<std::string, std::string>& groups, json meta) {
+Profile to_profile(const Attribution& a, const std::map<std::string, std::string>& groups, json meta,
+                   const std::set<std::string>& io_blocks) {
   Profile p;
   p.events = a.events;
   for (const auto& b : a.blocks) {
     BlockProfile bp;
+    bp.io = io_blocks.count(b.id) > 0;
     auto g = groups.find(b.id);
     bp.group = g != groups.end() ? g->second : (b.group.empty() ? b.id : b.group);
     bp.events = event_map(a.events, b.events);
@@ -338,9 +347,10 @@ Profile to_profile(const Attribution& a, const std::map<std::string, std::string
   meta["harness_excluded"] = event_map(a.events, a.harness);
   if (!a.warnings.empty()) meta["warnings"] = a.warnings;
   meta["definitions"] = {
-      {"cpu_workload_pct", "share of Ir (instructions executed) over all blocks"},
-      {"cache_reads_pct", "share of Dr (data reads) over all blocks"},
-      {"cache_writes_pct", "share of Dw (data writes) over all blocks"},
+      {"cpu_workload_pct", "share of Ir (instructions executed) over the algorithm's blocks (harness I/O blocks excluded)"},
+      {"cache_reads_pct", "share of Dr (data reads) over the algorithm's blocks"},
+      {"cache_writes_pct", "share of Dw (data writes) over the algorithm's blocks"},
+      {"shares_of_all", "for harness I/O blocks (io): share of everything collected, algorithm and I/O together"},
       {"miss_rates", "D1_read = D1mr/Dr, D1_write = D1mw/Dw, LL_read = DLmr/Dr, LL_write = DLmw/Dw, I1 = I1mr/Ir, LL_instr = ILmr/Ir (%)"},
       {"functions", "self (exclusive) cost of each function inside the block; function_inclusive adds its callees"},
       {"calls", "block invocations (one callgrind part each) or calls into the block's entry functions"},
@@ -368,6 +378,7 @@ Profile merge_profiles(const std::vector<Profile>& profiles, const std::vector<s
       for (const auto& [f, evs] : b.functions)
         for (const auto& [e, n] : evs) m.functions[f][e] += n;
       m.calls += b.calls;
+      m.io = m.io || b.io;
       if (inserted) m.activation = b.activation;
       // Pooled mean and standard deviation of the measured times.
       for (const auto& [kind, t] : b.time_ms) {
@@ -429,6 +440,10 @@ Table1 table1(const Profile& p, const std::string& where) {
     if (has(m, "D1mw")) r.d1_write_miss = rate(ev(m, "D1mw"), r.dw);
     if (has(m, "DLmr")) r.ll_miss = rate(ev(m, "DLmr") + ev(m, "DLmw"), r.dr + r.dw);
     if (has(m, "I1mr")) r.i1_miss = rate(ev(m, "I1mr"), r.ir);
+    if (b.io) {
+      t.io.push_back(r);
+      continue;
+    }
     t.total_ir += r.ir;
     t.total_dr += r.dr;
     t.total_dw += r.dw;
@@ -473,6 +488,18 @@ Table1 table1(const Profile& p, const std::string& where) {
       (*rows)[i].writes_pct = w[i];
     }
   }
+  // I/O rows: share of everything collected (algorithm + I/O), not rounded to a sum.
+  std::uint64_t all_ir = t.total_ir, all_dr = t.total_dr, all_dw = t.total_dw;
+  for (const auto& r : t.io) {
+    all_ir += r.ir;
+    all_dr += r.dr;
+    all_dw += r.dw;
+  }
+  for (auto& r : t.io) {
+    r.cpu_pct = pct(r.ir, all_ir);
+    r.reads_pct = pct(r.dr, all_dr);
+    r.writes_pct = pct(r.dw, all_dw);
+  }
   return t;
 }
 
@@ -507,9 +534,16 @@ std::string table1_markdown(const Table1& t, const std::string& title) {
   rows(t.blocks, false);
   s += "## Per group\n\n";
   rows(t.groups, true);
+  if (!t.io.empty()) {
+    s += "## Harness I/O (not part of the algorithm; outside the shares above)\n\n"
+         "| block | role | share of all collected Ir % | Dr % | Dw % | Ir | invocations |\n|---|---|---:|---:|---:|---:|---:|\n";
+    for (const auto& r : t.io)
+      s += fmt::format("| {} | {} | {:.2f} | {:.2f} | {:.2f} | {} | {} |\n", r.name, r.group, r.cpu_pct, r.reads_pct, r.writes_pct, r.ir, r.invocations);
+    s += "\n";
+  }
   s += "Definitions (callgrind `--cache-sim=yes`, collection on only inside blocks): CPU workload % = the block's share of Ir "
        "(instructions executed); cache memory reads % = share of Dr (data reads); cache memory writes % = share of Dw (data "
-       "writes). Shares are of the sum over all blocks, rounded so that each column adds to 100.00. Miss rates: D1 read = "
+       "writes). Shares are of the sum over the algorithm's blocks (harness I/O blocks — dataset reading, output collection — are listed apart), rounded so that each column adds to 100.00. Miss rates: D1 read = "
        "D1mr/Dr, D1 write = D1mw/Dw, LL data = (DLmr+DLmw)/(Dr+Dw), I1 = I1mr/Ir. The paper's exact definitions are unverified "
        "(callgrind-format.md §0).\n";
   return s;
@@ -524,9 +558,9 @@ std::string table1_csv(const Table1& t) {
     return q + "\"";
   };
   auto num = [](double v) { return v < 0 ? std::string() : fmt::format("{:.4f}", v); };
-  for (const auto* rows : {&t.blocks, &t.groups})
+  for (const auto* rows : {&t.blocks, &t.groups, &t.io})
     for (const auto& r : *rows)
-      s += fmt::format("{},{},{},{:.2f},{:.2f},{:.2f},{},{},{},{},{},{},{},{}\n", r.is_group ? "group" : "block", csvq(r.name), csvq(r.group),
+      s += fmt::format("{},{},{},{:.2f},{:.2f},{:.2f},{},{},{},{},{},{},{},{}\n", r.is_group ? "group" : (rows == &t.io ? "io" : "block"), csvq(r.name), csvq(r.group),
                        r.cpu_pct, r.reads_pct, r.writes_pct, num(r.d1_read_miss), num(r.d1_write_miss), num(r.ll_miss), num(r.i1_miss), r.ir, r.dr,
                        r.dw, r.invocations);
   return s;
@@ -545,6 +579,8 @@ json table1_json(const Table1& t) {
   json j = {{"format", "adequa.table1/1"}, {"blocks", json::array()}, {"groups", json::array()}};
   for (const auto& r : t.blocks) j["blocks"].push_back(row(r));
   for (const auto& r : t.groups) j["groups"].push_back(row(r));
+  j["io"] = json::array();  // harness I/O blocks: shares of everything collected
+  for (const auto& r : t.io) j["io"].push_back(row(r));
   return j;
 }
 

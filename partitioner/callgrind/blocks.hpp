@@ -9,6 +9,7 @@
 //    inclusive cost of its entry functions minus calls into other blocks' entry functions.
 #include <filesystem>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -64,8 +65,10 @@ Attribution attribute_by_map(const Loaded& loaded, const std::vector<BlockPatter
 
 // A Profile (adequa.profile/1): per block every event, per sub-function its self cost, calls,
 // shares of the total (extra keys "shares", "miss_rates", "function_calls",
-// "function_inclusive"). `groups` gives each block's group (block id -> group) when known.
-Profile to_profile(const Attribution& a, const std::map<std::string, std::string>& groups, json meta);
+// "function_inclusive"). `groups` gives each block's group (block id -> group) when known;
+// `io_blocks` names the harness I/O blocks (BlockSpec::io), kept out of the shares.
+Profile to_profile(const Attribution& a, const std::map<std::string, std::string>& groups, json meta,
+                   const std::set<std::string>& io_blocks = {});
 
 // Sums several profiles (events, sub-functions, calls; times pooled as mean/std over all n) and
 // recomputes shares; meta records each source's meta under "sources".
@@ -75,7 +78,8 @@ Profile merge_profiles(const std::vector<Profile>& profiles, const std::vector<s
 // profile read from a file).
 void recompute_shares(Profile& p);
 
-// Table I: one row per block and one per group.
+// Table I: one row per algorithm block and one per group, with shares that add to 100 %; the
+// harness I/O blocks (Profile io flag) come as separate rows, their shares of everything collected.
 struct TableRow {
   std::string name, group;  // group rows: name = group
   bool is_group = false;
@@ -85,7 +89,8 @@ struct TableRow {
 };
 struct Table1 {
   std::vector<TableRow> blocks, groups;
-  std::uint64_t total_ir = 0, total_dr = 0, total_dw = 0;
+  std::vector<TableRow> io;  // harness I/O blocks, outside the shares
+  std::uint64_t total_ir = 0, total_dr = 0, total_dw = 0;  // algorithm blocks only
 };
 // InputError naming the profile when a block lacks Ir (a profile without callgrind events).
 Table1 table1(const Profile& p, const std::string& where);

@@ -112,6 +112,37 @@ TEST(CallgrindBlocks, GroupsSumTheirBlocks) {
   EXPECT_THROW(cg::table1(q, "q.json"), adequa::InputError);
 }
 
+TEST(CallgrindBlocks, HarnessIoBlocksStayOutOfTheShares) {
+  // The dataset reader and the output collector are the harness's, not the algorithm's: the
+  // paper's FBs add to 100 % alone, and the I/O rows say what the harness cost beside them.
+  fs::path f = write("blocks_io.out", block_file());
+  adequa::Profile p = cg::to_profile(cg::attribute_by_parts({f}), {{"FB1", "Input"}, {"FB2", "Pose cells"}}, {{"frames", 2}}, {"FB1"});
+  EXPECT_TRUE(p.blocks["FB1"].io);
+  EXPECT_FALSE(p.blocks["FB2"].io);
+  EXPECT_NEAR(p.blocks["FB2"].extra["shares"]["Ir"].get<double>(), 100.0, 1e-9);
+  EXPECT_NEAR(p.blocks["FB1"].extra["shares_of_all"]["Ir"].get<double>(), 75.0, 1e-9);
+  EXPECT_FALSE(p.blocks["FB1"].extra.contains("shares"));
+  cg::Table1 t = cg::table1(p, "p");
+  ASSERT_EQ(t.blocks.size(), 1u);
+  ASSERT_EQ(t.groups.size(), 1u);
+  ASSERT_EQ(t.io.size(), 1u);
+  EXPECT_EQ(t.blocks[0].name, "FB2");
+  EXPECT_NEAR(t.blocks[0].cpu_pct, 100.0, 1e-9);
+  EXPECT_EQ(t.total_ir, 250u);
+  EXPECT_NEAR(t.io[0].cpu_pct, 75.0, 1e-9);
+  const std::string md = cg::table1_markdown(t, "Table I");
+  EXPECT_NE(md.find("## Harness I/O"), std::string::npos) << md;
+  EXPECT_NE(md.find("| FB1 | Input | 75.00 |"), std::string::npos) << md;
+  EXPECT_NE(cg::table1_csv(t).find("io,FB1,Input,75.00,"), std::string::npos);
+  EXPECT_EQ(cg::table1_json(t)["io"][0]["name"], "FB1");
+  // The flag survives the file and a merge.
+  adequa::Profile back = adequa::Profile::from_json(p.to_json(), "p.json");
+  EXPECT_TRUE(back.blocks["FB1"].io);
+  adequa::Profile m = cg::merge_profiles({p, back}, {"a", "b"});
+  EXPECT_TRUE(m.blocks["FB1"].io);
+  EXPECT_NEAR(cg::table1(m, "m").blocks[0].cpu_pct, 100.0, 1e-9);
+}
+
 TEST(CallgrindBlocks, MergeSumsEventsAndRecomputesShares) {
   fs::path f = write("blocks2.out", block_file());
   adequa::Profile a = cg::to_profile(cg::attribute_by_parts({f}), {}, {{"frames", 2}, {"dataset", "d1"}});

@@ -37,10 +37,15 @@ TEST(Graph, JsonRoundTripIsIdentical) {
   g.blocks[1].functions = {"compare", "normalise"};
   g.blocks[1].splittable = true;
   g.blocks[2].activation = 0.25;
+  g.blocks[0].io = true;
   json j = g.to_json();
   EXPECT_EQ(j["format"], "adequa.graph/1");
+  EXPECT_EQ(j["blocks"][0]["io"], true);
+  EXPECT_FALSE(j["blocks"][1].contains("io"));
   Graph back = Graph::from_json(j, "mem");
   EXPECT_EQ(back.to_json(), j);
+  EXPECT_TRUE(back.blocks[0].io);
+  EXPECT_FALSE(back.blocks[2].io);
   EXPECT_EQ(back.blocks[1].functions.size(), 2u);
   EXPECT_TRUE(back.blocks[1].splittable);
   EXPECT_DOUBLE_EQ(back.blocks[2].activation, 0.25);

@@ -2,6 +2,7 @@
 
 #include <boost/graph/adjacency_list.hpp>
 #include <boost/graph/dijkstra_shortest_paths.hpp>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -149,9 +150,76 @@ void ExperienceMap::relax() {
       }
 }
 
+int ExperienceMap::relax_while_moving(double tolerance) {
+  const double c = p_.correction, tol = tolerance;
+  if (settled_) {
+    // Settled before: only the links added since can move anything. If each of them is already
+    // satisfied within the tolerance (a new node placed by the odometry it is linked with), a
+    // pass would move nothing beyond it either.
+    bool quiet = true;
+    for (std::size_t li = settled_links_; li < links_.size() && quiet; ++li) {
+      const Link& l = links_[li];
+      const Experience& from = ex_[l.from];
+      const Experience& to = ex_[l.to];
+      const double ex = to.x - (from.x + l.d * std::cos(from.th + l.h));
+      const double ey = to.y - (from.y + l.d * std::sin(from.th + l.h));
+      const double dth = wrap_pi(to.th - (from.th + l.f));
+      quiet = std::max({std::fabs(c * ex), std::fabs(c * ey), std::fabs(c * dth)}) <= tol;
+    }
+    settled_links_ = links_.size();
+    if (quiet) return 0;
+    settled_ = false;
+  }
+  int passes = 0;
+  while (passes < p_.loops) {
+    ++passes;
+    // Where the nodes were before this pass: the pass's net movement decides. (Single link
+    // corrections never vanish on a loop whose odometry disagrees — Gauss–Seidel then settles
+    // into a pass that ends where it started — so they cannot be the test.)
+    before_.resize(ex_.size() * 3);
+    for (std::size_t i = 0; i < ex_.size(); ++i) {
+      before_[3 * i] = ex_[i].x;
+      before_[3 * i + 1] = ex_[i].y;
+      before_[3 * i + 2] = ex_[i].th;
+    }
+    // The update of relax(), operation for operation, so the same number of passes gives the
+    // same bits.
+    for (std::size_t i = 0; i < ex_.size(); ++i)
+      for (std::uint32_t li : out_[i]) {
+        const Link& l = links_[li];
+        Experience& from = ex_[l.from];
+        Experience& to = ex_[l.to];
+        const double px = from.x + l.d * std::cos(from.th + l.h);
+        const double py = from.y + l.d * std::sin(from.th + l.h);
+        const double ex = to.x - px, ey = to.y - py;
+        from.x += c * ex;
+        from.y += c * ey;
+        to.x -= c * ex;
+        to.y -= c * ey;
+        const double dth = wrap_pi(to.th - (from.th + l.f));
+        from.th = wrap_pi(from.th + c * dth);
+        to.th = wrap_pi(to.th - c * dth);
+      }
+    double moved = 0;
+    for (std::size_t i = 0; i < ex_.size(); ++i)
+      moved = std::max({moved, std::fabs(ex_[i].x - before_[3 * i]), std::fabs(ex_[i].y - before_[3 * i + 1]),
+                        std::fabs(wrap_pi(ex_[i].th - before_[3 * i + 2]))});
+    if (moved <= tol) {
+      settled_ = true;
+      settled_links_ = links_.size();
+      break;
+    }
+  }
+  return passes;
+}
+
 AccumulatorReset ExperienceMap::process(const ActionResult& a, const Accumulated& acc, std::int64_t frame) {
   AccumulatorReset r = apply(a, acc, frame);
-  if (a.action != Action::None || !b_.relax_on_action_only()) relax();
+  if (b_.relax_on_action_only()) {
+    if (a.action != Action::None) relax();  // the reference: exp_loops passes on action frames
+  } else {
+    relax_while_moving();
+  }
   return r;
 }
 

@@ -64,10 +64,23 @@ class ExperienceMap {
   AccumulatorReset apply(const ActionResult& a, const Accumulated& acc, std::int64_t frame);
   // §4.3: exp_loops Gauss–Seidel passes over the links in creation order per experience.
   void relax();
+  // The default behaviour's relaxation (run on every frame, §8.21 fixed): the same passes, at
+  // most exp_loops of them, but only while the map still moves — it stops after a pass at whose
+  // end no node coordinate has moved by more than kRelaxTolerance (metres or radians) from where
+  // it was at the pass's start, and a later call
+  // does nothing until a link is added whose own correction would exceed it. So the work follows
+  // what changed: nothing on a settled map, a full relaxation after a loop closure. Returns the
+  // passes run.
+  static constexpr double kRelaxTolerance = 1e-6;
+  int relax_while_moving(double tolerance = kRelaxTolerance);
+  bool settled() const { return settled_; }
   // Frame entry point: apply, then relax when the behaviour says so.
   AccumulatorReset process(const ActionResult& a, const Accumulated& acc, std::int64_t frame);
 
   const std::vector<Experience>& experiences() const { return ex_; }
+  // For a relaxation done elsewhere (the OpenCL FB5 writes its relaxed poses back here); the
+  // structure (ids, links) stays this class's.
+  Experience& experience_pose_slot(std::uint32_t id) { return ex_.at(id); }
   const std::vector<Link>& links() const { return links_; }
   std::uint32_t current() const { return current_; }
   std::uint64_t loop_closures() const { return loop_closures_; }
@@ -88,6 +101,11 @@ class ExperienceMap {
   std::vector<std::vector<std::uint32_t>> out_, in_;  // node → link indices
   std::uint32_t current_ = 0;
   std::uint64_t loop_closures_ = 0;
+  // relax_while_moving: whether the last pass moved nothing beyond the tolerance, and how many
+  // links existed then.
+  bool settled_ = false;
+  std::size_t settled_links_ = 0;
+  std::vector<double> before_;  // scratch: node poses before a pass
 };
 
 // Node poses and link ends as FB4 receives them (a snapshot of the previous frame's map).

@@ -25,6 +25,9 @@ struct Behaviour {
   bool relax_on_action_only() const { return compat; }   // §8.21: relaxation only on action frames
   bool flat_patch_is_one() const { return compat; }      // §8.14: flat patch (std 0) → NaN → 1.0
   bool single_step_translation() const { return compat; }// §8.8: v_c > 1 cell per step under-counts
+  // §2.3: rel = +2π·o/X, right for panoramas whose columns run counter-clockwise; the project's
+  // panoramas (the renderer's, like camera images) run clockwise, for which the fix is rel = −2π·o/X.
+  bool ccw_panorama_heading() const { return compat; }
 };
 
 struct LocalViewParams {

@@ -18,10 +18,172 @@ float* scratch(std::size_t n) {
   if (buf.size() < n) buf.resize(n);
   return buf.data();
 }
-inline bool any_nonzero(const float* p, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i)
+// Element-wise kernels in GCC/Clang vector extensions (8 lanes: two SSE operations in the default
+// clone, one AVX operation in the avx2 clone). Each output element sees exactly the scalar
+// operations in the scalar order (no sum crosses elements, no fused multiply-add: ISO C++ mode
+// has -ffp-contract=off), so the results are bit for bit those of the plain loops.
+typedef float v8f __attribute__((vector_size(32)));
+typedef int v8i __attribute__((vector_size(32)));
+// (Loads and stores through references: a vector passed or returned by value would make the
+// default and avx2 clones disagree on the calling convention.)
+inline void ld(v8f& v, const float* p) { std::memcpy(&v, p, sizeof v); }
+inline void st(float* p, const v8f& v) { std::memcpy(p, &v, sizeof v); }
+
+__attribute__((target_clones("avx2", "default")))
+bool any_nonzero(const float* p, std::size_t n) {
+  std::size_t i = 0;
+  v8i any = {0, 0, 0, 0, 0, 0, 0, 0};
+  for (; i + 8 <= n; i += 8) {
+    v8f v;
+    ld(v, p + i);
+    any |= (v != 0.0f);
+  }
+  for (int k = 0; k < 8; ++k)
+    if (any[k]) return true;
+  for (; i < n; ++i)
     if (p[i] != 0.0f) return true;
   return false;
+}
+// y[i] += a·x[i]
+__attribute__((target_clones("avx2", "default")))
+void axpy(float* y, const float* x, float a, std::size_t n) {
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    v8f u, v;
+    ld(u, y + i);
+    ld(v, x + i);
+    u += a * v;
+    st(y + i, u);
+  }
+  for (; i < n; ++i) y[i] += a * x[i];
+}
+// y[i] −= a·x[i]
+__attribute__((target_clones("avx2", "default")))
+void axmy(float* y, const float* x, float a, std::size_t n) {
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    v8f u, v;
+    ld(u, y + i);
+    ld(v, x + i);
+    u -= a * v;
+    st(y + i, u);
+  }
+  for (; i < n; ++i) y[i] -= a * x[i];
+}
+// out[i] = a·p[i] + b·q[i]
+__attribute__((target_clones("avx2", "default")))
+void blend(float* out, const float* p, const float* q, float a, float b, std::size_t n) {
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    v8f u, v;
+    ld(u, p + i);
+    ld(v, q + i);
+    const v8f o = a * u + b * v;
+    st(out + i, o);
+  }
+  for (; i < n; ++i) out[i] = a * p[i] + b * q[i];
+}
+// y[i] *= a
+__attribute__((target_clones("avx2", "default")))
+void scale(float* y, float a, std::size_t n) {
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    v8f u;
+    ld(u, y + i);
+    u *= a;
+    st(y + i, u);
+  }
+  for (; i < n; ++i) y[i] *= a;
+}
+// §3.4.3 on one layer: y[i] = max(y[i] − g, 0); returns Σ y in double, added in index order.
+// Zero rows are skipped in the sum (adding +0 changes nothing), the rest added one by one.
+__attribute__((target_clones("avx2", "default")))
+double inhibit_and_sum(float* y, float g, int rows, int cols) {
+  const std::size_t n = std::size_t(rows) * cols;
+  std::size_t i = 0;
+  const v8f zero = {0, 0, 0, 0, 0, 0, 0, 0};
+  for (; i + 8 <= n; i += 8) {
+    v8f v;
+    ld(v, y + i);
+    v -= g;
+    const v8f o = v > 0.0f ? v : zero;
+    st(y + i, o);
+  }
+  for (; i < n; ++i) {
+    const float v = y[i] - g;
+    y[i] = v > 0.0f ? v : 0.0f;
+  }
+  double s = 0;
+  for (int r = 0; r < rows; ++r) {
+    const float* row = y + std::size_t(r) * cols;
+    if (!any_nonzero(row, std::size_t(cols))) continue;
+    for (int c = 0; c < cols; ++c) s += row[c];
+  }
+  return s;
+}
+// One row of a circular 1-D convolution: dst[i] = Σ_d w[d]·pad[i + d], d in order, for i < n;
+// pad holds the circularly padded row and at least 8 readable floats of slack past n + taps − 1.
+__attribute__((target_clones("avx2", "default")))
+void conv_row(const float* pad, const float* w, int taps, float* dst, int n) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    v8f s = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (int d = 0; d < taps; ++d) {
+      v8f v;
+      ld(v, pad + i + d);
+      s += w[d] * v;
+    }
+    st(dst + i, s);
+  }
+  if (i < n) {
+    v8f s = {0, 0, 0, 0, 0, 0, 0, 0};
+    for (int d = 0; d < taps; ++d) {
+      v8f v;
+      ld(v, pad + i + d);
+      s += w[d] * v;
+    }
+    float tmp[8];
+    st(tmp, s);
+    for (int k = 0; i + k < n; ++k) dst[i + k] = tmp[k];
+  }
+}
+// §3.4.5 bilinear step of one row: out[i] = w00·r0[i] + w10·r0s[i] + w01·r1[i] + w11·r1s[i]
+// (r0s, r1s: the rows shifted by one cell along i), added left to right like the scalar formula.
+__attribute__((target_clones("avx2", "default")))
+void bilinear_row(float* out, const float* r0, const float* r0s, const float* r1, const float* r1s, float w00, float w10,
+                  float w01, float w11, int n) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    v8f a, b, c, d;
+    ld(a, r0 + i);
+    ld(b, r0s + i);
+    ld(c, r1 + i);
+    ld(d, r1s + i);
+    const v8f o = w00 * a + w10 * b + w01 * c + w11 * d;
+    st(out + i, o);
+  }
+  for (; i < n; ++i) out[i] = w00 * r0[i] + w10 * r0s[i] + w01 * r1[i] + w11 * r1s[i];
+}
+// Largest element and the first index holding it (the strict > scan's answer).
+__attribute__((target_clones("avx2", "default")))
+std::size_t first_max(const float* p, std::size_t n, float& m) {
+  std::size_t i = 0;
+  float best = p[0];
+  if (n >= 8) {
+    v8f mx;
+    ld(mx, p);
+    for (i = 8; i + 8 <= n; i += 8) {
+      v8f v;
+      ld(v, p + i);
+      mx = v > mx ? v : mx;
+    }
+    for (int k = 0; k < 8; ++k) best = mx[k] > best ? mx[k] : best;
+  }
+  for (; i < n; ++i) best = p[i] > best ? p[i] : best;
+  m = best;
+  for (std::size_t c = 0; c < n; ++c)
+    if (p[c] == best) return c;
+  return 0;  // NaN: the strict > scan never moves off the first cell
 }
 std::vector<float> gaussian_1d(int dim, int sigma) {
   std::vector<double> w(static_cast<std::size_t>(dim));
@@ -127,11 +289,13 @@ void PoseCellNetwork::inject(const Injection& in) {
 }
 
 void PoseCellNetwork::conv_xy(const float* in, float* out, const std::vector<float>& w, float* rowtmp) const {
-  const int N = p_.dim_xy, r = int(w.size()) / 2;
-  // rowtmp: N rows of the x pass, one flag per row (as float), then a padded row of N + 2r.
+  const int N = p_.dim_xy, r = int(w.size()) / 2, taps = 2 * r + 1;
+  // rowtmp: N rows of the x pass, one flag per row (as float), then a padded row of N + 2r
+  // (+ 8 slack floats read by the last vector block).
   float* flags = rowtmp + std::size_t(N) * N;
   float* pad = flags + N;
   const float* wk = w.data();
+  std::fill(pad + N + 2 * r, pad + N + 2 * r + 8, 0.0f);
   for (int j = 0; j < N; ++j) {
     const float* src = in + std::size_t(j) * N;
     float* dst = rowtmp + std::size_t(j) * N;
@@ -146,11 +310,7 @@ void PoseCellNetwork::conv_xy(const float* in, float* out, const std::vector<flo
       pad[N + r + d] = src[d % N];
     }
     std::memcpy(pad + r, src, std::size_t(N) * sizeof(float));
-    for (int i = 0; i < N; ++i) {
-      float s = 0;
-      for (int d = 0; d <= 2 * r; ++d) s += wk[d] * pad[i + d];
-      dst[i] = s;
-    }
+    conv_row(pad, wk, taps, dst, N);
   }
   for (int j = 0; j < N; ++j) {
     float* dst = out + std::size_t(j) * N;
@@ -158,9 +318,7 @@ void PoseCellNetwork::conv_xy(const float* in, float* out, const std::vector<flo
     for (int d = -r; d <= r; ++d) {
       const int jj = wrap(j + d, N);
       if (flags[jj] == 0) continue;
-      const float wd = wk[d + r];
-      const float* src = rowtmp + std::size_t(jj) * N;
-      for (int i = 0; i < N; ++i) dst[i] += wd * src[i];
+      axpy(dst, rowtmp + std::size_t(jj) * N, wk[d + r], std::size_t(N));
     }
   }
 }
@@ -181,7 +339,7 @@ void PoseCellNetwork::attractor(ThreadPool* pool) {
       nz_a[k] = 0;
       return;
     }
-    conv_xy(src, dst, w_e_, scratch(L + 2 * std::size_t(N) + w_e_.size()));
+    conv_xy(src, dst, w_e_, scratch(L + 2 * std::size_t(N) + w_e_.size() + 8));
     nz_a[k] = 1;
   });
   // Pass 2: excitation along θ (a_ → b2_ = Q = P ⊛ W_E), then the inhibition kernel along x and
@@ -194,9 +352,7 @@ void PoseCellNetwork::attractor(ThreadPool* pool) {
       const int kk = wrap(k + d, NT);
       if (!nz_a[kk]) continue;
       any = true;
-      const float wd = w_e_[std::size_t(d + re)];
-      const float* src = a_.data() + kk * L;
-      for (std::size_t c = 0; c < L; ++c) q[c] += wd * src[c];
+      axpy(q, a_.data() + kk * L, w_e_[std::size_t(d + re)], L);
     }
     nz_b[k] = any;
     float* ci = c_.data() + k * L;
@@ -205,7 +361,7 @@ void PoseCellNetwork::attractor(ThreadPool* pool) {
       nz_c[k] = 0;
       return;
     }
-    conv_xy(q, ci, w_i_, scratch(L + 2 * std::size_t(N) + w_i_.size()));
+    conv_xy(q, ci, w_i_, scratch(L + 2 * std::size_t(N) + w_i_.size() + 8));
     nz_c[k] = 1;
   });
   // Pass 3: P = Q − Q ⊛ W_I (the θ pass of the inhibition), global inhibition, layer sums.
@@ -217,18 +373,10 @@ void PoseCellNetwork::attractor(ThreadPool* pool) {
     for (int d = -ri; d <= ri; ++d) {
       const int kk = wrap(k + d, NT);
       if (!nz_c[kk]) continue;
-      const float wd = w_i_[std::size_t(d + ri)];
-      const float* src = c_.data() + kk * L;
-      for (std::size_t c = 0; c < L; ++c) out[c] -= wd * src[c];
+      axmy(out, c_.data() + kk * L, w_i_[std::size_t(d + ri)], L);
     }
-    double s = 0;
-    for (std::size_t c = 0; c < L; ++c) {
-      float v = out[c] - g;
-      v = v > 0.0f ? v : 0.0f;  // §3.4.3: values below g (and the negative surround) go to 0
-      out[c] = v;
-      s += v;
-    }
-    layer_sum_[std::size_t(k)] = s;
+    // §3.4.3: values below g (and the negative surround) go to 0.
+    layer_sum_[std::size_t(k)] = inhibit_and_sum(out, g, N, N);
   });
   // Step 4: normalise by the total, always added over layers in order.
   double total = 0;
@@ -237,8 +385,7 @@ void PoseCellNetwork::attractor(ThreadPool* pool) {
   const float inv_total = float(1.0 / total);
   for_layers(pool, [&](int k) {
     if (layer_sum_[std::size_t(k)] == 0) return;
-    float* out = activity_.data() + k * L;
-    for (std::size_t c = 0; c < L; ++c) out[c] *= inv_total;
+    scale(activity_.data() + k * L, inv_total, L);
   });
 }
 
@@ -248,15 +395,18 @@ void PoseCellNetwork::translate_layer(float* layer, float* tmp, double di, doubl
   const int si = di >= 0 ? 1 : -1, sj = dj >= 0 ? 1 : -1;
   const double wa = std::fabs(di), wb = std::fabs(dj);
   const float w00 = float((1 - wa) * (1 - wb)), w10 = float(wa * (1 - wb)), w01 = float((1 - wa) * wb), w11 = float(wa * wb);
+  // tmp: a copy of the layer, then the layer with every row shifted by si along i (so that
+  // shifted[j][i] = layer[j][i − si], wrapped).
   std::memcpy(tmp, layer, L * sizeof(float));
+  float* shifted = tmp + L;
   for (int j = 0; j < N; ++j) {
-    const float* r0 = tmp + std::size_t(j) * N;                // row j
-    const float* r1 = tmp + std::size_t(wrap(j - sj, N)) * N;  // row j − sj
-    float* out = layer + std::size_t(j) * N;
-    for (int i = 0; i < N; ++i) {
-      const int ii = wrap(i - si, N);
-      out[i] = w00 * r0[i] + w10 * r0[ii] + w01 * r1[i] + w11 * r1[ii];
-    }
+    const float* r = tmp + std::size_t(j) * N;
+    float* o = shifted + std::size_t(j) * N;
+    for (int i = 0; i < N; ++i) o[i] = r[wrap(i - si, N)];
+  }
+  for (int j = 0; j < N; ++j) {
+    const std::size_t j0 = std::size_t(j) * N, j1 = std::size_t(wrap(j - sj, N)) * N;  // rows j and j − sj
+    bilinear_row(layer + j0, tmp + j0, shifted + j0, tmp + j1, shifted + j1, w00, w10, w01, w11, N);
   }
 }
 
@@ -297,7 +447,7 @@ void PoseCellNetwork::translate(double v, ThreadPool* pool) {
       case 2: di = -b, dj = -a; break;
       default: di = -a, dj = b; break;
     }
-    float* tmp = scratch(L);
+    float* tmp = scratch(2 * L);
     for (int s = 0; s < steps; ++s) translate_layer(layer, tmp, di, dj);
   });
 }
@@ -315,8 +465,7 @@ void PoseCellNetwork::rotate(double omega, ThreadPool* pool) {
   for_layers(pool, [&](int k) {
     const float* p1 = activity_.data() + std::size_t(wrap(k - s1, NT)) * L;
     const float* p2 = activity_.data() + std::size_t(wrap(k - s2, NT)) * L;
-    float* out = a_.data() + k * L;
-    for (std::size_t c = 0; c < L; ++c) out[c] = fw1 * p1[c] + fw * p2[c];
+    blend(a_.data() + k * L, p1, p2, fw1, fw, L);
   });
   activity_.swap(a_);
 }
@@ -325,14 +474,8 @@ void PoseCellNetwork::find_centre(ThreadPool* pool) {
   const int N = p_.dim_xy, NT = p_.dim_th;
   const std::size_t L = std::size_t(N) * N;
   for_layers(pool, [&](int k) {
-    const float* layer = activity_.data() + k * L;
-    float m = layer[0];
-    std::size_t arg = 0;
-    for (std::size_t c = 1; c < L; ++c)
-      if (layer[c] > m) {
-        m = layer[c];
-        arg = c;
-      }
+    float m = 0;
+    const std::size_t arg = first_max(activity_.data() + k * L, L, m);
     layer_max_[std::size_t(k)] = m;
     layer_arg_[std::size_t(k)] = k * L + arg;
   });

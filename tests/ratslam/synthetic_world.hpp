@@ -1,8 +1,10 @@
 #pragma once
 // A small procedural panoramic world for the RatSLAM tests (until the datasets renderer is used):
 // pillars of different brightness and height scattered around an elliptical loop, seen in
-// grey 360° panoramas whose column c looks at bearing heading + 2π·c/W (columns run in the
-// sense of positive ω, as ratslam.md §2.3 requires), with drifting wheel odometry.
+// grey 360° panoramas whose column c looks at bearing heading + π − 2π(c + ½)/W — columns run
+// clockwise, the convention of the harness renderer (harness/data/synth/render.hpp) and of
+// camera images, which the fixed behaviour's heading sign follows (ratslam.md §2.3; see
+// test_rendered.cpp) — with drifting wheel odometry.
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -102,7 +104,7 @@ class SyntheticLoop final : public Dataset {
     cv::Mat img(o_.height, width, CV_8UC1);
     const int horizon = o_.height / 2;
     for (int c = 0; c < width; ++c) {
-      const double a = th + 2 * pi * c / width;
+      const double a = th + pi - 2 * pi * (c + 0.5) / width;
       const double dx = std::cos(a), dy = std::sin(a);
       // Distant skyline: depends on the bearing only.
       const double sky_h = 4 + 3 * std::sin(3 * a) + 2 * std::sin(7 * a + 1);

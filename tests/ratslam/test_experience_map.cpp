@@ -106,6 +106,60 @@ TEST(RatslamExperienceMap, RelaxOnlyOnActionFramesInCompat) {
   }
 }
 
+// The default behaviour's relaxation: the same passes as relax() while the map moves, nothing
+// once it has settled, and passes again when a link that does not fit is added.
+TEST(RatslamExperienceMap, RelaxWhileMovingFollowsWhatChanged) {
+  ExperienceMapParams p;
+  p.loops = 100;
+  auto square = [&](Behaviour b) {
+    ExperienceMap m(p, b);
+    // A square walked with a 0.3 m closure error: 0 → 1 → 2 → 3 → 0.
+    m.add_experience({0, 0, 0});
+    m.add_experience({10, 0.1, kPi / 2});
+    m.add_experience({10.2, 10, kPi});
+    m.add_experience({0.3, 10.1, -kPi / 2});
+    for (std::uint32_t i = 0; i < 4; ++i) m.add_link({i, (i + 1) % 4, 10, 0, kPi / 2, 1});
+    return m;
+  };
+  ExperienceMap a = square(Behaviour{}), b = square(Behaviour{});
+  const int passes = a.relax_while_moving();
+  EXPECT_GT(passes, 1);
+  EXPECT_LE(passes, p.loops);
+  // The same number of plain passes gives the same bits.
+  ExperienceMapParams q = p;
+  q.loops = passes;
+  ExperienceMap c(q, Behaviour{});
+  c.add_experience({0, 0, 0});
+  c.add_experience({10, 0.1, kPi / 2});
+  c.add_experience({10.2, 10, kPi});
+  c.add_experience({0.3, 10.1, -kPi / 2});
+  for (std::uint32_t i = 0; i < 4; ++i) c.add_link({i, (i + 1) % 4, 10, 0, kPi / 2, 1});
+  c.relax();
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(a.experiences()[i].x, c.experiences()[i].x);
+    EXPECT_EQ(a.experiences()[i].th, c.experiences()[i].th);
+  }
+  if (passes < p.loops) {
+    EXPECT_TRUE(a.settled());
+    // Settled: the full exp_loops passes end within a few tolerances of it.
+    b.relax();
+    for (std::size_t i = 0; i < 4; ++i) {
+      EXPECT_NEAR(a.experiences()[i].x, b.experiences()[i].x, 100 * ExperienceMap::kRelaxTolerance);
+      EXPECT_NEAR(a.experiences()[i].y, b.experiences()[i].y, 100 * ExperienceMap::kRelaxTolerance);
+    }
+    // Nothing new: no pass at all.
+    EXPECT_EQ(a.relax_while_moving(), 0);
+    // A node placed by the odometry of its own link fits it: still nothing to do.
+    const Experience& e3 = a.experiences()[3];
+    a.add_experience({e3.x + 2 * std::cos(e3.th + 0.1), e3.y + 2 * std::sin(e3.th + 0.1), e3.th + 0.2});
+    a.add_link({3, 4, 2, 0.1, 0.2, 1});
+    EXPECT_EQ(a.relax_while_moving(), 0);
+    // A loop-closing link that does not fit (1 m off): passes again.
+    a.add_link({4, 1, 5, 0, 0, 1});
+    EXPECT_GT(a.relax_while_moving(), 1);
+  }
+}
+
 MapView view_of(const std::vector<Experience>& n, const std::vector<Link>& l, std::uint32_t cur) {
   return {std::span<const Experience>(n), std::span<const Link>(l), cur};
 }

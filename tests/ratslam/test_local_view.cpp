@@ -102,25 +102,38 @@ TEST(RatslamLocalView, TiesKeepLowerIdAndSmallerOffset) {
 TEST(RatslamLocalView, PanoramicShiftGivesHeading) {
   LocalViewParams p = small(12, 2, true);
   p.step_match = 1;
-  LocalView lv(p, Behaviour{});
   std::vector<float> t(24);
   for (int y = 0; y < 2; ++y)
     for (int x = 0; x < 12; ++x) t[y * 12 + x] = float(0.1 + 0.07 * ((x * 5 + y) % 12));
-  lv.store().add(t.data(), 0.5f);
-  // V(x) = T((x + 3) mod X): the current panorama is the stored one shifted by +3 columns.
-  std::vector<float> v(24);
-  for (int y = 0; y < 2; ++y)
-    for (int x = 0; x < 12; ++x) v[y * 12 + x] = t[y * 12 + (x + 3) % 12];
-  TemplateMatch m = lv.compare(v.data(), 0.5, nullptr);
-  EXPECT_EQ(m.offset, 3);
-  EXPECT_EQ(m.error, 0);
-  EXPECT_NEAR(m.rel_rad, 2 * std::numbers::pi * 3 / 12, 1e-12);
-  // Shift by 9 = −3: rel wraps to −π/2.
-  for (int y = 0; y < 2; ++y)
-    for (int x = 0; x < 12; ++x) v[y * 12 + x] = t[y * 12 + (x + 9) % 12];
-  m = lv.compare(v.data(), 0.5, nullptr);
-  EXPECT_EQ(m.offset, 9);
-  EXPECT_NEAR(m.rel_rad, -std::numbers::pi / 2, 1e-12);
+  const double pi = std::numbers::pi;
+  for (bool compat : {false, true}) {
+    SCOPED_TRACE(compat ? "compat" : "fixed");
+    LocalView lv(p, Behaviour{compat});
+    lv.store().add(t.data(), 0.5f);
+    // V(x) = T((x + 3) mod X): the current panorama is the stored one shifted by +3 columns.
+    // The reference reads that as a turn by +2π·3/12 (columns counter-clockwise); the fixed
+    // behaviour by −2π·3/12 (columns clockwise, as rendered panoramas: see test_rendered.cpp).
+    const double sign = compat ? 1 : -1;
+    std::vector<float> v(24);
+    for (int y = 0; y < 2; ++y)
+      for (int x = 0; x < 12; ++x) v[y * 12 + x] = t[y * 12 + (x + 3) % 12];
+    TemplateMatch m = lv.compare(v.data(), 0.5, nullptr);
+    EXPECT_EQ(m.offset, 3);
+    EXPECT_EQ(m.error, 0);
+    EXPECT_NEAR(m.rel_rad, sign * 2 * pi * 3 / 12, 1e-12);
+    // Shift by 9 = −3: rel wraps to ∓π/2.
+    for (int y = 0; y < 2; ++y)
+      for (int x = 0; x < 12; ++x) v[y * 12 + x] = t[y * 12 + (x + 9) % 12];
+    m = lv.compare(v.data(), 0.5, nullptr);
+    EXPECT_EQ(m.offset, 9);
+    EXPECT_NEAR(m.rel_rad, -sign * pi / 2, 1e-12);
+    // Half a turn is +π either way (the range is (−π, π]).
+    for (int y = 0; y < 2; ++y)
+      for (int x = 0; x < 12; ++x) v[y * 12 + x] = t[y * 12 + (x + 6) % 12];
+    m = lv.compare(v.data(), 0.5, nullptr);
+    EXPECT_EQ(m.offset, 6);
+    EXPECT_NEAR(m.rel_rad, pi, 1e-12);
+  }
 }
 
 TEST(RatslamLocalView, NonPanoramicComparesCentralWindow) {

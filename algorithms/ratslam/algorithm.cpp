@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "algorithms/ratslam/alignment.hpp"
+#include "algorithms/ratslam/opencl/opencl_blocks.hpp"
 #include "harness/eval/trajectory.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
@@ -36,7 +37,20 @@ std::unique_ptr<BlockImpl> RatSlamAlgorithm::make_block(const BlockSpec& block, 
   // The Sink is made once per run: it starts the run's record (whatever the order of begin_run
   // and the factory calls).
   if (block.id == "Sink") current_ = std::make_shared<RunRecord>();
+  if (unit.kind() == "opencl") return make_opencl_block(block.id, config_);
   return make_ratslam_block(block.id, unit.kind(), config_, dataset_, current_);
+}
+
+std::optional<Mapping> RatSlamAlgorithm::accel_mapping(const Platform& p) const {
+  // Fig. 6 of the paper: image processing, template generation and matching (FB1), the pose-cell
+  // side (FB2, FB3) and the map relaxation (FB5) on the GPU; the sequential parts on the CPU.
+  // FB4 has no data-parallel work in ratslam.md (integration, Dijkstra), so it stays on the CPU.
+  const UnitSpec* acc = p.first_of_kind("opencl");
+  const UnitSpec* cpu = p.first_of_kind("cpu");
+  if (!acc || !cpu) return std::nullopt;
+  Mapping m;
+  for (const auto& b : graph_.blocks) m.assignment[b.id] = b.has_kind("opencl") ? acc->id : cpu->id;
+  return m;
 }
 
 void RatSlamAlgorithm::end_run(int, const fs::path& out, bool complete) {

@@ -23,6 +23,9 @@ class RatSlamAlgorithm final : public Algorithm {
   std::unique_ptr<BlockImpl> make_block(const BlockSpec& block, Unit& unit) override;
   void end_run(int run, const std::filesystem::path& out, bool complete) override;
   json summary() const override;
+  // --mode accel: the paper's Fig. 6 mapping — FB1, FB2, FB3 and FB5 on the platform's first
+  // opencl unit, the rest (Source, VO, FB4, Sink) on its first cpu; nullopt without both.
+  std::optional<Mapping> accel_mapping(const Platform& p) const override;
 
   const Config& config() const { return config_; }
   // The record of the last complete run (or of the run in progress when none completed yet).

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "algorithms/ratslam/opencl/opencl_blocks.hpp"
 #include "harness/util/error.hpp"
 
 namespace adequa::ratslam {
@@ -328,6 +329,11 @@ class SinkBlock final : public BlockImpl {
   std::shared_ptr<RunRecord> rec_;
 };
 
+// The opencl kind, for the blocks that have one in this build (opencl/opencl_blocks.hpp).
+void with_opencl(BlockSpec& b) {
+  if (has_opencl_block(b.id)) b.kinds.push_back("opencl");
+}
+
 }  // namespace
 
 Graph build_graph(const Config& c, int width, int height) {
@@ -337,7 +343,7 @@ Graph build_graph(const Config& c, int width, int height) {
   const std::uint64_t nodes_bytes = kNominalExperiences * sizeof(Experience);
   const std::uint64_t links_bytes = kNominalExperiences * sizeof(Link);
   const std::string ns = "adequa::ratslam::";
-  BlockSpec src{.id = "Source", .group = "Input", .kinds = {"cpu"}};
+  BlockSpec src{.id = "Source", .group = "Input", .kinds = {"cpu"}, .io = true};
   src.outputs = {{"image", "ratslam.Image"}, {"truth", "ratslam.Truth"}};
   if (!c.use_visual_odometry) src.outputs["odom"] = "ratslam.Odom";
   g.add_block(src);
@@ -349,6 +355,7 @@ Graph build_graph(const Config& c, int width, int height) {
     g.add_block(vo);
   }
   BlockSpec fb1{.id = "FB1", .group = "Local view", .kinds = {"cpu", "cpu_pool"}};
+  with_opencl(fb1);
   fb1.inputs = {{"image", "ratslam.Image"}};
   fb1.outputs = {{"match", "ratslam.ViewMatch"}};
   fb1.functions = {ns + "LocalView::preprocess", ns + "LocalView::patch_normalise", ns + "LocalView::compare",
@@ -356,11 +363,13 @@ Graph build_graph(const Config& c, int width, int height) {
   fb1.splittable = true;  // templates are independent
   g.add_block(fb1);
   BlockSpec fb2{.id = "FB2", .group = "Pose cells", .kinds = {"cpu"}};
+  with_opencl(fb2);
   fb2.inputs = {{"match", "ratslam.ViewMatch"}, {"centre", "ratslam.Centre"}};
   fb2.outputs = {{"inject", "ratslam.Inject"}};
   fb2.functions = {ns + "ViewCells::on_view_template", ns + "ViewCells::energy"};
   g.add_block(fb2);
   BlockSpec fb3{.id = "FB3", .group = "Pose cells", .kinds = {"cpu", "cpu_pool"}};
+  with_opencl(fb3);
   fb3.inputs = {{"inject", "ratslam.Inject"}, {"odom", "ratslam.Odom"}};
   fb3.outputs = {{"centre", "ratslam.Centre"}, {"action", "ratslam.Action"}};
   fb3.functions = {ns + "PoseCellNetwork::inject", ns + "PoseCellNetwork::attractor", ns + "PoseCellNetwork::conv_xy",
@@ -375,11 +384,15 @@ Graph build_graph(const Config& c, int width, int height) {
                    ns + "GoalPlanner::add_goal"};
   g.add_block(fb4);
   BlockSpec fb5{.id = "FB5", .group = "Experience map", .kinds = {"cpu"}};
+  with_opencl(fb5);
+  // Flagged: FB5's opencl relaxation is the parallel Jacobi variant, not the cpu's Gauss–Seidel
+  // sweep; it gives the same map structure and poses within a tolerance, not the same bits.
+  if (fb5.has_kind("opencl")) fb5.params["opencl_relaxation"] = "jacobi";
   fb5.inputs = {{"action", "ratslam.Action"}, {"acc", "ratslam.Accumulated"}};
   fb5.outputs = {{"state", "ratslam.MapState"}, {"map_nodes", "ratslam.Experiences"}, {"map_links", "ratslam.Links"}};
   fb5.functions = {ns + "ExperienceMap::process", ns + "ExperienceMap::apply", ns + "ExperienceMap::relax"};
   g.add_block(fb5);
-  BlockSpec sink{.id = "Sink", .group = "Output", .kinds = {"cpu"}};
+  BlockSpec sink{.id = "Sink", .group = "Output", .kinds = {"cpu"}, .io = true};
   sink.inputs = {{"match", "ratslam.ViewMatch"}, {"state", "ratslam.MapState"}, {"map_nodes", "ratslam.Experiences"},
                  {"map_links", "ratslam.Links"}, {"pose", "ratslam.Pose"}, {"nav", "ratslam.Nav"}, {"truth", "ratslam.Truth"}};
   g.add_block(sink);

@@ -1,0 +1,570 @@
+// Kernel sources of RatSLAM's opencl blocks (kernels.hpp). Each kernel repeats the order of
+// operations of the scalar block it replaces (local_view.cpp, pose_cells.cpp) wherever the result
+// feeds a decision, so the device gives the cpu's bits; the comments name the section of
+// ratslam.md each one implements and where the order is deliberately different.
+#include "algorithms/ratslam/opencl/kernels.hpp"
+
+namespace adequa::ratslam::ocl_kernels {
+
+const char* const kLocalView = R"CLC(
+#define NPIX (TX * TY)
+
+FN double clamp01(double v) { double a = (0.0 < v) ? v : 0.0; return (a < 1.0) ? a : 1.0; }
+FN int clampi(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* §2.1: crop, block means of grey/255, global and patch normalisation, template mean. One work
+   group: the sums that the scalar block adds in order (the global mean, the template mean) are
+   added in the same order by one work-item, so the view is bit-identical. image: ImageHeader
+   (int32 width, int32 height, int64 frame, double time) followed by width·height grey bytes. */
+KERNEL void lv_preprocess(GLOBAL const uchar* image, GLOBAL double* v, GLOBAL double* v2, GLOBAL float* view,
+                          GLOBAL double* stats, int cx0, int cx1, int cy0, int cy1, double gnorm, int patch,
+                          double min_std, int flat_is_one) {
+  LOCAL double shared_mean;
+  const int width = ((GLOBAL const int*)image)[0];
+  const int height = ((GLOBAL const int*)image)[1];
+  GLOBAL const uchar* px = image + 24;
+  const int x0 = cx0, x1 = cx1 < 0 ? width : cx1, y0 = cy0, y1 = cy1 < 0 ? height : cy1;
+  const int bx = (x1 - x0) / TX, by = (y1 - y0) / TY; /* remainders ignored (§2.1.2) */
+  const double scale = 1.0 / (255.0 * bx * by);
+  for (int e = LID; e < NPIX; e += LSIZE) {
+    const int u = e % TX, r = e / TX;
+    u32 s = 0; /* integer sums are exact, so any order gives the scalar block's value */
+    for (int py = y0 + r * by; py < y0 + (r + 1) * by; ++py)
+      for (int q = x0 + u * bx; q < x0 + (u + 1) * bx; ++q) s += px[(i64)py * width + q];
+    v[e] = (double)s * scale;
+  }
+  SYNC();
+  if (gnorm > 0) {
+    if (LID == 0) {
+      double m = 0;
+      for (int i = 0; i < NPIX; ++i) m += v[i];
+      shared_mean = m / (double)NPIX;
+    }
+    SYNC();
+    const double m = shared_mean;
+    if (m > 0)
+      for (int e = LID; e < NPIX; e += LSIZE) v[e] = clamp01(v[e] * gnorm / m);
+    SYNC();
+  }
+  GLOBAL double* res = v;
+  if (patch > 0) {
+    const double n = (double)((2 * patch + 1) * (2 * patch + 1));
+    for (int e = LID; e < NPIX; e += LSIZE) {
+      const int x = e % TX, y = e / TX;
+      double sum = 0;
+      for (int dy = -patch; dy <= patch; ++dy)
+        for (int dx = -patch; dx <= patch; ++dx) sum += v[clampi(y + dy, 0, TY - 1) * TX + clampi(x + dx, 0, TX - 1)];
+      const double m = sum / n;
+      double ss = 0;
+      for (int dy = -patch; dy <= patch; ++dy)
+        for (int dx = -patch; dx <= patch; ++dx) {
+          const double d = v[clampi(y + dy, 0, TY - 1) * TX + clampi(x + dx, 0, TX - 1)] - m;
+          ss += d * d;
+        }
+      const double s = sqrt(ss / n);
+      double out;
+      if (s < min_std) out = 0.5;
+      else if (flat_is_one ? s == 0 : s < 1e-9) out = flat_is_one ? 1.0 : 0.5; /* §8.14 */
+      else out = clamp01(((v[y * TX + x] - m) / s + 3.0) / 6.0);
+      v2[e] = out;
+    }
+    SYNC();
+    res = v2;
+  }
+  for (int e = LID; e < NPIX; e += LSIZE) view[e] = (float)res[e];
+  if (LID == 0) {
+    double mu = 0;
+    for (int i = 0; i < NPIX; ++i) mu += res[i];
+    stats[0] = mu / (double)NPIX;
+  }
+}
+
+/* Sum of |a[i] − b[i]| in the lane order of the scalar sad(): lane k adds the elements i ≡ k
+   (mod 8) in increasing i, then the fixed tree ((l0+l4)+(l1+l5))+((l2+l6)+(l3+l7)). */
+FN float sad_row(LOCAL const float* a, LOCAL const float* b, int n) {
+  float l[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  int i = 0;
+  for (; i + 8 <= n; i += 8)
+    for (int k = 0; k < 8; ++k) l[k] += fabs(a[i + k] - b[i + k]);
+  if (i + 4 <= n) {
+    for (int k = 0; k < 4; ++k) l[k] += fabs(a[i + k] - b[i + k]);
+    i += 4;
+  }
+  for (; i < n; ++i) l[i & 7] += fabs(a[i] - b[i]);
+  return ((l[0] + l[4]) + (l[1] + l[5])) + ((l[2] + l[6]) + (l[3] + l[7]));
+}
+
+/* §2.2, one work group per template: the view (duplicated along x, so a circular shift is a
+   window) and the template in local memory, one work-item per (shift, row) SAD, D(o) added over
+   rows in row order (as the scalar search), and the best shift by a tree reduction in local
+   memory. The order (sum, offset) is a total order, so the tree finds the scalar search's answer
+   (its branch-and-bound is exact: the lowest sum, ties to the smaller offset). A template that
+   the mean prefilter rejects gets offset −1. */
+KERNEL void lv_compare(GLOBAL const float* view, GLOBAL const float* store, GLOBAL const float* means,
+                       GLOBAL const double* stats, GLOBAL float* best_sum, GLOBAL int* best_off, double prefilter) {
+  LOCAL float vdup[TY * 2 * TX];
+  LOCAL float tmpl[NPIX];
+  LOCAL float rows[NSHIFT * TY];
+  LOCAL float red_s[WG_CMP];
+  LOCAL int red_o[WG_CMP];
+  const int n = GROUP;
+  if (fabs(stats[0] - (double)means[n]) > prefilter) { /* uniform over the group */
+    if (LID == 0) {
+      best_sum[n] = POS_INF;
+      best_off[n] = -1;
+    }
+    return;
+  }
+  for (int e = LID; e < TY * 2 * TX; e += LSIZE) {
+    const int y = e / (2 * TX), x = e - y * 2 * TX;
+    vdup[e] = view[y * TX + (x % TX)];
+  }
+  GLOBAL const float* t = store + (i64)n * NPIX;
+  for (int e = LID; e < NPIX; e += LSIZE) tmpl[e] = t[e];
+  SYNC();
+  for (int p = LID; p < NSHIFT * TY; p += LSIZE) {
+    const int s = p / TY, y = p - s * TY, o = s * STEP;
+#if PANO
+    /* D(o) = Σ_y Σ_x |V'(x, y) − T((x + o) mod X, y)|: the view window starting at X − o */
+    rows[p] = sad_row(vdup + y * 2 * TX + (TX - o), tmpl + y * TX, TX);
+#else
+    /* D(o) = Σ_y Σ_{x<X−2S} |V'(S + x, y) − T(o + x, y)| */
+    rows[p] = sad_row(vdup + y * 2 * TX + SHIFT, tmpl + y * TX + o, CW);
+#endif
+  }
+  SYNC();
+  float bs = POS_INF;
+  int bo = -1;
+  for (int s = LID; s < NSHIFT; s += LSIZE) {
+    float d = 0;
+    for (int y = 0; y < TY; ++y) d += rows[s * TY + y];
+    if (d < bs) {
+      bs = d;
+      bo = s * STEP;
+    }
+  }
+  red_s[LID] = bs;
+  red_o[LID] = bo;
+  SYNC();
+  for (int h = LSIZE / 2; h > 0; h >>= 1) {
+    if (LID < h) {
+      const float os = red_s[LID + h];
+      const int oo = red_o[LID + h];
+      if (oo >= 0 && (red_o[LID] < 0 || os < red_s[LID] || (os == red_s[LID] && oo < red_o[LID]))) {
+        red_s[LID] = os;
+        red_o[LID] = oo;
+      }
+    }
+    SYNC();
+  }
+  if (LID == 0) {
+    best_sum[n] = red_s[0];
+    best_off[n] = red_o[0];
+  }
+}
+
+/* §2.2–2.3: the best template (lowest sum, ties to the lower id) by a tree reduction in local
+   memory, the error and heading, the decision, the ViewMatchMsg (u32 vt, learnt, templates, pad;
+   double rel_rad, error) and, for a new template, its append to the store, all on the device. */
+KERNEL void lv_select(GLOBAL const float* best_sum, GLOBAL const int* best_off, int count, GLOBAL const float* view,
+                      GLOBAL const double* stats, GLOBAL float* store, GLOBAL float* means, GLOBAL uchar* match,
+                      double threshold, double area) {
+  LOCAL float red_s[WG_ONE];
+  LOCAL int red_n[WG_ONE];
+  LOCAL int red_o[WG_ONE];
+  LOCAL int learn;
+  float bs = POS_INF;
+  int bn = -1, bo = 0;
+  for (int n = LID; n < count; n += LSIZE)
+    if (best_off[n] >= 0 && best_sum[n] < bs) {
+      bs = best_sum[n];
+      bn = n;
+      bo = best_off[n];
+    }
+  red_s[LID] = bs;
+  red_n[LID] = bn;
+  red_o[LID] = bo;
+  SYNC();
+  for (int h = LSIZE / 2; h > 0; h >>= 1) {
+    if (LID < h) {
+      const float os = red_s[LID + h];
+      const int on = red_n[LID + h];
+      if (on >= 0 && (red_n[LID] < 0 || os < red_s[LID] || (os == red_s[LID] && on < red_n[LID]))) {
+        red_s[LID] = os;
+        red_n[LID] = on;
+        red_o[LID] = red_o[LID + h];
+      }
+    }
+    SYNC();
+  }
+  if (LID == 0) {
+    const int id = red_n[0];
+    double error = (double)POS_INF, rel = 0;
+    if (id >= 0) {
+      error = (double)red_s[0] / area;
+#if PANO
+#if CCW
+      // The reference's reading (compat): columns counter-clockwise, a turn by +2π·o/X.
+      rel = 2 * M_PI * red_o[0] / TX;
+      if (rel > M_PI) rel -= 2 * M_PI;
+#else
+      // Default: columns run clockwise as in rendered panoramas (LocalView::compare).
+      rel = -2 * M_PI * red_o[0] / TX;
+      if (rel <= -M_PI) rel += 2 * M_PI;
+#endif
+#endif
+    }
+    const int matched = id >= 0 && error <= threshold;
+    GLOBAL u32* mu = (GLOBAL u32*)match;
+    mu[0] = matched ? (u32)id : (u32)count;
+    mu[1] = matched ? 0u : 1u;
+    mu[2] = (u32)count + (matched ? 0u : 1u);
+    mu[3] = 0u;
+    GLOBAL double* md = (GLOBAL double*)(match + 16);
+    md[0] = matched ? rel : 0.0;
+    md[1] = isfinite(error) ? error : -1.0;
+    learn = !matched;
+  }
+  SYNC();
+  if (learn) {
+    for (int e = LID; e < NPIX; e += LSIZE) store[(i64)count * NPIX + e] = view[e];
+    if (LID == 0) means[count] = (float)stats[0];
+  }
+}
+)CLC";
+
+const char* const kViewCells = R"CLC(
+FN int wrapi(int i, int n) { return ((i % n) + n) % n; }
+
+/* §3.3 for one view-template event, on one work-item (it is a handful of scalar steps). The
+   records (x, y, θ, decay) and the state (u32 count, current_vt, prev_vt, pad; double
+   vt_delta_pc_th) stay on the device. match: ViewMatchMsg; centre: CentreMsg (x, y, θ) or, on the
+   first frame, the initial centre; inject: InjectMsg (u32 vt, prev_vt, vt_count; i32 inject, x, y,
+   th, pad; double energy, vt_delta_pc_th). */
+KERNEL void vc_event(GLOBAL const uchar* match, GLOBAL const double* centre, int has_centre, double init_x,
+                     double init_y, double init_th, GLOBAL double* rx, GLOBAL double* ry, GLOBAL double* rth,
+                     GLOBAL double* rdecay, GLOBAL uchar* state, GLOBAL uchar* inject, double A, double e_max, int N,
+                     int NT, int newest_wrap, int stale, int truncate_inj) {
+  if (GID != 0) return;
+  GLOBAL u32* st = (GLOBAL u32*)state;
+  GLOBAL double* st_delta = (GLOBAL double*)(state + 16);
+  const u32 vt = ((GLOBAL const u32*)match)[0];
+  const double rel = ((GLOBAL const double*)(match + 16))[0];
+  const double cx = has_centre ? centre[0] : init_x, cy = has_centre ? centre[1] : init_y,
+               cth = has_centre ? centre[2] : init_th;
+  const u32 nvt = st[0];
+  int inj = 0, ix = 0, iy = 0, ith = 0;
+  double energy = 0;
+  if (vt >= nvt) { /* a new template: a record at the current centre, no injection */
+    rx[nvt] = cx;
+    ry[nvt] = cy;
+    rth[nvt] = cth;
+    rdecay[nvt] = A;
+    st[0] = nvt + 1;
+  } else {
+    /* the 10 newest templates never inject; the reference's unsigned N_vt − 10 (§8.4) */
+    const int old_enough = newest_wrap ? (vt < nvt - 10u) : ((i64)vt < (i64)nvt - 10);
+    if (old_enough) {
+      if (vt == st[1]) rdecay[vt] += A;
+      const double E = e_max * (30.0 - exp(1.2 * rdecay[vt])) / 30.0;
+      if (E > 0) {
+        const double dth = rel * NT / (2 * M_PI);
+        if (stale) st_delta[0] = dth;
+        double th = rth[vt] + dth;
+        if (th < 0) th += NT;
+        if (th >= NT) th -= NT;
+        inj = 1;
+        energy = E;
+        if (truncate_inj) { /* §8.5 */
+          ix = (int)rx[vt];
+          iy = (int)ry[vt];
+          ith = (int)th;
+        } else {
+          ix = wrapi((int)round(rx[vt]), N);
+          iy = wrapi((int)round(ry[vt]), N);
+          ith = wrapi((int)round(th), NT);
+        }
+      }
+    }
+  }
+  if (!stale) st_delta[0] = rel * NT / (2 * M_PI);
+  st[2] = st[1];
+  st[1] = vt;
+  GLOBAL u32* iu = (GLOBAL u32*)inject;
+  iu[0] = vt;
+  iu[1] = st[2];
+  iu[2] = st[0];
+  GLOBAL int* ii = (GLOBAL int*)inject;
+  ii[3] = inj;
+  ii[4] = ix;
+  ii[5] = iy;
+  ii[6] = ith;
+  ii[7] = 0;
+  GLOBAL double* id = (GLOBAL double*)(inject + 32);
+  id[0] = energy;
+  id[1] = st_delta[0];
+}
+
+/* §3.3 step 3, data-parallel over the records: decay ← max(A, decay − restore). */
+KERNEL void vc_decay(GLOBAL double* rdecay, GLOBAL const uchar* state, double A, double restore) {
+  const int i = GID;
+  if ((u32)i >= ((GLOBAL const u32*)state)[0]) return;
+  const double d = rdecay[i] - restore;
+  rdecay[i] = (A < d) ? d : A;
+}
+)CLC";
+
+const char* const kPoseCells = R"CLC(
+#define L (N * N)
+#define CELLS (L * NT)
+FN int wrapi(int i, int n) { return ((i % n) + n) % n; }
+
+/* §3.3: adds the injection's energy to one cell (InjectMsg: i32 inject at +12, x, y, th; double
+   energy at +32); out-of-range cells are dropped. */
+KERNEL void pc_inject(GLOBAL float* P, GLOBAL const uchar* inj) {
+  if (GID != 0) return;
+  GLOBAL const int* m = (GLOBAL const int*)inj;
+  if (!m[3]) return;
+  const int x = m[4], y = m[5], th = m[6];
+  if (x < 0 || x >= N || y < 0 || y >= N || th < 0 || th >= NT) return;
+  P[(th * N + y) * N + x] += (float)((GLOBAL const double*)(inj + 32))[0];
+}
+
+/* §3.4 steps 1–2: the separable circular 3-D convolution as three 1-D passes, one work-item per
+   cell. The taps are added in the scalar block's order; the scalar block skips zero rows and
+   layers, whose terms add +0 here, which changes no bit. */
+KERNEL void pc_conv_x(GLOBAL const float* in, GLOBAL float* out, GLOBAL const float* w, int r) {
+  const int c = GID;
+  if (c >= CELLS) return;
+  const int i = c % N, row = c - i;
+  float s = 0;
+  for (int d = 0; d <= 2 * r; ++d) s += w[d] * in[row + wrapi(i + d - r, N)];
+  out[c] = s;
+}
+KERNEL void pc_conv_y(GLOBAL const float* in, GLOBAL float* out, GLOBAL const float* w, int r) {
+  const int c = GID;
+  if (c >= CELLS) return;
+  const int i = c % N, j = (c / N) % N, base = c - j * N - i;
+  float s = 0;
+  for (int d = -r; d <= r; ++d) s += w[d + r] * in[base + wrapi(j + d, N) * N + i];
+  out[c] = s;
+}
+KERNEL void pc_conv_th(GLOBAL const float* in, GLOBAL float* out, GLOBAL const float* w, int r) {
+  const int c = GID;
+  if (c >= CELLS) return;
+  const int k = c / L, rest = c - k * L;
+  float s = 0;
+  for (int d = -r; d <= r; ++d) s += w[d + r] * in[wrapi(k + d, NT) * L + rest];
+  out[c] = s;
+}
+/* Steps 2–3: P = Q − (C along θ), then global inhibition max(P − g, 0). */
+KERNEL void pc_inhibit(GLOBAL float* P, GLOBAL const float* Q, GLOBAL const float* C, GLOBAL const float* w, int r,
+                       float g) {
+  const int c = GID;
+  if (c >= CELLS) return;
+  const int k = c / L, rest = c - k * L;
+  float out = Q[c];
+  for (int d = -r; d <= r; ++d) out -= w[d + r] * C[wrapi(k + d, NT) * L + rest];
+  const float v = out - g;
+  P[c] = v > 0.0f ? v : 0.0f;
+}
+/* Step 4: per-layer sums by a tree reduction in local memory (one group per layer), then the total
+   over layers in order and the scale. The tree adds in another order than the scalar block, so the
+   double total may differ in its last bits; the float 1/total it gives is the same unless the two
+   totals straddle a float rounding boundary (about 1 frame in 10^7). */
+KERNEL void pc_layer_sum(GLOBAL const float* P, GLOBAL double* sums) {
+  LOCAL double red[WG_ONE];
+  const int k = GROUP;
+  double s = 0;
+  for (int c = LID; c < L; c += LSIZE) s += (double)P[k * L + c];
+  red[LID] = s;
+  SYNC();
+  for (int h = LSIZE / 2; h > 0; h >>= 1) {
+    if (LID < h) red[LID] += red[LID + h];
+    SYNC();
+  }
+  if (LID == 0) sums[k] = red[0];
+}
+KERNEL void pc_total(GLOBAL const double* sums, GLOBAL double* stats, GLOBAL float* inv) {
+  if (GID != 0) return;
+  double t = 0;
+  for (int k = 0; k < NT; ++k) t += sums[k];
+  stats[0] = t;
+  inv[0] = t > 0 ? (float)(1.0 / t) : 0.0f;
+}
+KERNEL void pc_scale(GLOBAL float* P, GLOBAL const float* inv) {
+  const int c = GID;
+  if (c < CELLS) P[c] *= inv[0];
+}
+/* Step 5: bilinear shift of each layer (one group per layer) by its own (si, sj) and weights
+   (w00, w10, w01, w11), `steps` times; tmp is a same-size scratch. */
+KERNEL void pc_translate(GLOBAL float* P, GLOBAL float* tmp, GLOBAL const float* tw, GLOBAL const int* ts, int steps) {
+  const int k = GROUP;
+  GLOBAL float* layer = P + k * L;
+  GLOBAL float* t = tmp + k * L;
+  const float w00 = tw[4 * k], w10 = tw[4 * k + 1], w01 = tw[4 * k + 2], w11 = tw[4 * k + 3];
+  const int si = ts[2 * k], sj = ts[2 * k + 1];
+  for (int s = 0; s < steps; ++s) {
+    for (int c = LID; c < L; c += LSIZE) t[c] = layer[c];
+    SYNC();
+    for (int c = LID; c < L; c += LSIZE) {
+      const int i = c % N, j = c / N, ii = wrapi(i - si, N);
+      GLOBAL const float* r0 = t + j * N;
+      GLOBAL const float* r1 = t + wrapi(j - sj, N) * N;
+      layer[c] = w00 * r0[i] + w10 * r0[ii] + w01 * r1[i] + w11 * r1[ii];
+    }
+    SYNC();
+  }
+}
+/* Step 6: P'[k] = (1 − w)·P[k − s1] + w·P[k − s2]. */
+KERNEL void pc_rotate(GLOBAL const float* P, GLOBAL float* out, int s1, int s2, float fw, float fw1) {
+  const int c = GID;
+  if (c >= CELLS) return;
+  const int k = c / L, rest = c - k * L;
+  out[c] = fw1 * P[wrapi(k - s1, NT) * L + rest] + fw * P[wrapi(k - s2, NT) * L + rest];
+}
+/* Step 7: the arg-max cell (the first maximum in θ-major order: a total order, so the tree in
+   local memory finds the scalar scan's cell), then the marginal sums of the 7×7×7 box around it,
+   added in the scalar block's order by one work-item. stats: [0] the total of step 4, [1..7] x
+   sums, [8..14] y sums, [15..21] θ sums, [22..24] the arg-max (i, j, k). */
+KERNEL void pc_find_centre(GLOBAL const float* P, GLOBAL double* stats) {
+  LOCAL float rv[WG_ONE];
+  LOCAL int ri[WG_ONE];
+  float m = 0;
+  int mi = -1;
+  for (int c = LID; c < CELLS; c += LSIZE)
+    if (mi < 0 || P[c] > m) {
+      m = P[c];
+      mi = c;
+    }
+  rv[LID] = m;
+  ri[LID] = mi;
+  SYNC();
+  for (int h = LSIZE / 2; h > 0; h >>= 1) {
+    if (LID < h) {
+      const float ov = rv[LID + h];
+      const int oi = ri[LID + h];
+      if (oi >= 0 && (ri[LID] < 0 || ov > rv[LID] || (ov == rv[LID] && oi < ri[LID]))) {
+        rv[LID] = ov;
+        ri[LID] = oi;
+      }
+    }
+    SYNC();
+  }
+  if (LID == 0) {
+    const int best = ri[0];
+    const int bi = best % N, bj = (best / N) % N, bk = best / L;
+    double sx[7] = {0, 0, 0, 0, 0, 0, 0}, sy[7] = {0, 0, 0, 0, 0, 0, 0}, st[7] = {0, 0, 0, 0, 0, 0, 0};
+    for (int dk = -3; dk <= 3; ++dk)
+      for (int dj = -3; dj <= 3; ++dj)
+        for (int di = -3; di <= 3; ++di) {
+          const double v = (double)P[(wrapi(bk + dk, NT) * N + wrapi(bj + dj, N)) * N + wrapi(bi + di, N)];
+          sx[di + 3] += v;
+          sy[dj + 3] += v;
+          st[dk + 3] += v;
+        }
+    for (int d = 0; d < 7; ++d) {
+      stats[1 + d] = sx[d];
+      stats[8 + d] = sy[d];
+      stats[15 + d] = st[d];
+    }
+    stats[22] = bi;
+    stats[23] = bj;
+    stats[24] = bk;
+  }
+}
+)CLC";
+
+const char* const kRelax = R"CLC(
+/* wrap_π into (−π, π], as experience_map.cpp. */
+FN double wrap_pi(double a) {
+  if (a > 3 * M_PI || a < -3 * M_PI) a = fmod(a, 2 * M_PI);
+  if (a > M_PI) a -= 2 * M_PI;
+  else if (a <= -M_PI) a += 2 * M_PI;
+  if (a > M_PI) a -= 2 * M_PI;
+  else if (a <= -M_PI) a += 2 * M_PI;
+  return a;
+}
+
+/* The Jacobi variant of §4.3 (flagged: it is not the reference's Gauss–Seidel sweep). Pass 1, one
+   work-item per link: its residual from the poses of the previous iteration. nodes: Experience
+   (double x, y, th; u32 vt; pad; i64 frame: 5 words); links: Link (u32 from, to; double d, h, f, t:
+   5 words); res: 3 doubles per link. */
+KERNEL void em_link_residuals(GLOBAL const double* nodes, GLOBAL const double* links, int nlinks, GLOBAL double* res) {
+  const int l = GID;
+  if (l >= nlinks) return;
+  GLOBAL const double* lk = links + 5 * l;
+  GLOBAL const u32* ends = (GLOBAL const u32*)lk;
+  GLOBAL const double* a = nodes + 5 * (i64)ends[0];
+  GLOBAL const double* b = nodes + 5 * (i64)ends[1];
+  const double px = a[0] + lk[1] * cos(a[2] + lk[2]);
+  const double py = a[1] + lk[1] * sin(a[2] + lk[2]);
+  res[3 * l] = b[0] - px;
+  res[3 * l + 1] = b[1] - py;
+  res[3 * l + 2] = wrap_pi(b[2] - (a[2] + lk[3]));
+}
+/* Pass 2, one work-item per node: the mean of its links' corrections (+ at the 'from' end, − at
+   the 'to' end, as the sequential update), times c, in the fixed order of the adjacency lists
+   (adj entry = 2·link + (1 if the node is the link's 'to' end)). Averaging over the degree keeps a
+   node with several links from taking several full steps at once. */
+KERNEL void em_node_update(GLOBAL double* nodes, int nnodes, GLOBAL const int* adj_off, GLOBAL const int* adj,
+                           GLOBAL const double* res, double c) {
+  const int i = GID;
+  if (i >= nnodes) return;
+  const int b = adj_off[i], e = adj_off[i + 1];
+  if (b == e) return;
+  double sx = 0, sy = 0, sth = 0;
+  for (int q = b; q < e; ++q) {
+    const int l = adj[q] >> 1;
+    const double sign = (adj[q] & 1) ? -1.0 : 1.0;
+    sx += sign * res[3 * l];
+    sy += sign * res[3 * l + 1];
+    sth += sign * res[3 * l + 2];
+  }
+  const double k = c / (double)(e - b);
+  GLOBAL double* n = nodes + 5 * (i64)i;
+  n[0] += k * sx;
+  n[1] += k * sy;
+  n[2] = wrap_pi(n[2] + k * sth);
+}
+/* The same two passes for `loops` iterations in one launch, as one work group (barriers between
+   the passes): for maps up to a few thousand nodes the relaxation is launch-bound, and this
+   replaces 2·loops launches by one. Same arithmetic, same order per node, same bits. */
+KERNEL void em_relax_group(GLOBAL double* nodes, int nnodes, GLOBAL const double* links, int nlinks,
+                           GLOBAL const int* adj_off, GLOBAL const int* adj, GLOBAL double* res, double c, int loops) {
+  for (int it = 0; it < loops; ++it) {
+    for (int l = LID; l < nlinks; l += LSIZE) {
+      GLOBAL const double* lk = links + 5 * l;
+      GLOBAL const u32* ends = (GLOBAL const u32*)lk;
+      GLOBAL const double* a = nodes + 5 * (i64)ends[0];
+      GLOBAL const double* b = nodes + 5 * (i64)ends[1];
+      const double px = a[0] + lk[1] * cos(a[2] + lk[2]);
+      const double py = a[1] + lk[1] * sin(a[2] + lk[2]);
+      res[3 * l] = b[0] - px;
+      res[3 * l + 1] = b[1] - py;
+      res[3 * l + 2] = wrap_pi(b[2] - (a[2] + lk[3]));
+    }
+    SYNC();
+    for (int i = LID; i < nnodes; i += LSIZE) {
+      const int b = adj_off[i], e = adj_off[i + 1];
+      if (b == e) continue;
+      double sx = 0, sy = 0, sth = 0;
+      for (int q = b; q < e; ++q) {
+        const int l = adj[q] >> 1;
+        const double sign = (adj[q] & 1) ? -1.0 : 1.0;
+        sx += sign * res[3 * l];
+        sy += sign * res[3 * l + 1];
+        sth += sign * res[3 * l + 2];
+      }
+      const double k = c / (double)(e - b);
+      GLOBAL double* n = nodes + 5 * (i64)i;
+      n[0] += k * sx;
+      n[1] += k * sy;
+      n[2] = wrap_pi(n[2] + k * sth);
+    }
+    SYNC();
+  }
+}
+)CLC";
+
+}  // namespace adequa::ratslam::ocl_kernels

@@ -1,0 +1,35 @@
+#pragma once
+// Shared by the RatSLAM opencl tests: the opencl unit of the local default platform (tests skip
+// when the machine has no OpenCL device) and a small rendered panoramic dataset.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <memory>
+
+#include "algorithms/ratslam/params.hpp"
+#include "harness/data/dataset.hpp"
+#include "harness/model/platform.hpp"
+#include "harness/units/unit.hpp"
+#ifdef ADEQUA_HAVE_OPENCL
+#include "harness/units/opencl.hpp"
+#endif
+
+namespace adequa::ratslam::testing {
+
+#ifdef ADEQUA_HAVE_OPENCL
+inline bool have_opencl_device() { return !ocl::list_devices().empty(); }
+#else
+inline bool have_opencl_device() { return false; }
+#endif
+
+#define REQUIRE_OPENCL_DEVICE() \
+  if (!::adequa::ratslam::testing::have_opencl_device()) GTEST_SKIP() << "no OpenCL device on this machine (POCL or a GPU driver)"
+
+// 180 frames of 240×50 grey panoramas over two laps of an 18 m route (adequa dataset synth's
+// renderer), generated once per process into a temporary folder.
+std::shared_ptr<const Dataset> small_panoramic_dataset();
+
+// The new_college preset scaled to the small dataset (fewer relaxation loops, same matching).
+Config small_config(const json& extra = json::object());
+
+}  // namespace adequa::ratslam::testing

@@ -3,13 +3,19 @@
 //    single-threaded, in one run (BM_Extract_Hoofr / BM_Extract_Orb; the ratio is printed as a
 //    counter of BM_Extract_Ratio);
 //  - one whole stereo frame (both extractions, mapping, loop detection when due) through the
-//    HOOFR-SLAM graph (BM_StereoFrame), target <= 33 ms.
+//    HOOFR-SLAM graph (BM_StereoFrame), target <= 33 ms;
+//  - the 1000-frame rendered two-lap sequence: accuracy, loop closures and CPU time per block
+//    (BM_RenderedLoopSequence, one iteration of a few minutes).
 // Images: the shared KITTI sample when present, else a rendered texture of the same size.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <ctime>
 #include <filesystem>
+#include <map>
 #include <random>
+#include <unistd.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
@@ -21,6 +27,8 @@
 #include "algorithms/hoofr/pair_table.hpp"
 #include "algorithms/hoofr/slam.hpp"
 #include "harness/data/dataset.hpp"
+#include "harness/data/synth/generate.hpp"
+#include "harness/util/json.hpp"
 
 using namespace adequa::hoofr;
 
@@ -70,29 +78,44 @@ void BM_Extract_Orb(benchmark::State& st) {
 }
 BENCHMARK(BM_Extract_Orb)->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
+double thread_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
+}
+
 // Both extractors alternately in the same loop, so that machine load affects both alike:
-// counter hoofr_over_orb = time(HOOFR) / time(ORB).
+// counter hoofr_over_orb = time(HOOFR) / time(ORB), in CPU time of this thread (on a shared
+// 2-core machine wall time mostly measures the other processes); *_wall_ms for comparison.
 void BM_Extract_Ratio(benchmark::State& st) {
   cv::setNumThreads(1);
   const HoofrExtractor x(ExtractorOptions{}, default_pairs());
   auto orb = cv::ORB::create(2000, 1.2f, 8, 31, 0, 2, cv::ORB::HARRIS_SCORE, 31, 20);
   const cv::Mat img = test_image();
-  double th = 0, to = 0;
+  double th = 0, to = 0, wh = 0, wo = 0;
   for (auto _ : st) {
+    const double c0 = thread_cpu_ms();
     auto t0 = std::chrono::steady_clock::now();
     FeatureSet f = x.extract(img);
     auto t1 = std::chrono::steady_clock::now();
+    const double c1 = thread_cpu_ms();
     std::vector<cv::KeyPoint> k;
     cv::Mat d;
     orb->detectAndCompute(img, cv::noArray(), k, d);
     auto t2 = std::chrono::steady_clock::now();
-    th += std::chrono::duration<double, std::milli>(t1 - t0).count();
-    to += std::chrono::duration<double, std::milli>(t2 - t1).count();
+    const double c2 = thread_cpu_ms();
+    th += c1 - c0;
+    to += c2 - c1;
+    wh += std::chrono::duration<double, std::milli>(t1 - t0).count();
+    wo += std::chrono::duration<double, std::milli>(t2 - t1).count();
     benchmark::DoNotOptimize(f.descriptors.data());
   }
-  st.counters["hoofr_ms"] = th / double(st.iterations());
-  st.counters["orb_ms"] = to / double(st.iterations());
+  const double n = double(st.iterations());
+  st.counters["hoofr_ms"] = th / n;
+  st.counters["orb_ms"] = to / n;
   st.counters["hoofr_over_orb"] = th / to;
+  st.counters["hoofr_wall_ms"] = wh / n;
+  st.counters["orb_wall_ms"] = wo / n;
 }
 BENCHMARK(BM_Extract_Ratio)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
@@ -151,6 +174,110 @@ void BM_StereoFrame_Cpu(benchmark::State& st) { stereo_frame(st, "cpu"); }
 void BM_StereoFrame_CpuPool(benchmark::State& st) { stereo_frame(st, "cpu_pool"); }
 BENCHMARK(BM_StereoFrame_Cpu)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK(BM_StereoFrame_CpuPool)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+// Wraps every block of an Algorithm to add up the CPU time of its process() calls (this
+// thread's CPU clock: the inline driver runs every block on one thread).
+struct BlockTimes {
+  std::map<std::string, double> ms;
+  std::map<std::string, std::int64_t> calls;
+};
+class TimedBlock final : public adequa::BlockImpl {
+ public:
+  TimedBlock(std::unique_ptr<adequa::BlockImpl> b, std::string id, BlockTimes* t) : b_(std::move(b)), id_(std::move(id)), t_(t) {}
+  void prepare(adequa::BlockContext& c) override { b_->prepare(c); }
+  void process(adequa::BlockContext& c) override {
+    const double t0 = thread_cpu_ms();
+    b_->process(c);
+    t_->ms[id_] += thread_cpu_ms() - t0;
+    ++t_->calls[id_];
+  }
+
+ private:
+  std::unique_ptr<adequa::BlockImpl> b_;
+  std::string id_;
+  BlockTimes* t_;
+};
+class TimedAlgorithm final : public adequa::Algorithm {
+ public:
+  TimedAlgorithm(HoofrSlam& a, BlockTimes* t) : a_(a), t_(t) {}
+  const adequa::Graph& graph() const override { return a_.graph(); }
+  std::int64_t frames_available() const override { return a_.frames_available(); }
+  void begin_run(int r) override { a_.begin_run(r); }
+  std::unique_ptr<adequa::BlockImpl> make_block(const adequa::BlockSpec& b, adequa::Unit& u) override {
+    return std::make_unique<TimedBlock>(a_.make_block(b, u), b.id, t_);
+  }
+
+ private:
+  HoofrSlam& a_;
+  BlockTimes* t_;
+};
+
+// Issue 5's accuracy run and the 33 ms frame budget on it: a rendered 1000-frame, two-lap stereo
+// street at 1241x376 (`adequa dataset synth --kind stereo --frames 1000 --laps 2 --seed 3`;
+// rendered into a temporary folder, or taken from $ADEQUA_HOOFR_LOOP_DATASET when set), run once
+// through the graph on one thread. Counters: KITTI t_err (%) and r_err (deg/100 m), ATE (% of
+// path), loop closures with precision and recall against the renderer's revisits, the keyframe
+// ratio, and the CPU time per frame of every block (amortised over all frames) and in total.
+void BM_RenderedLoopSequence(benchmark::State& st) {
+  cv::setNumThreads(1);
+  std::filesystem::path dir;
+  bool temporary = false;
+  if (const char* env = std::getenv("ADEQUA_HOOFR_LOOP_DATASET")) {
+    dir = env;
+  } else {
+    dir = std::filesystem::temp_directory_path() / ("bench_hoofr_loop_" + std::to_string(::getpid()));
+    adequa::synthworld::SynthOptions so;
+    so.kind = adequa::synthworld::RigKind::Stereo;
+    so.frames = 1000;
+    so.laps = 2;
+    so.seed = 3;
+    so.progress = false;
+    adequa::synthworld::generate_dataset(so, dir);
+    temporary = true;
+  }
+  const adequa::json meta = adequa::load_json_file(dir / "meta.json");
+  for (auto _ : st) {
+    std::shared_ptr<const adequa::Dataset> ds = adequa::open_dataset(dir.string());
+    HoofrSlam alg(HoofrOptions{}, ds);
+    BlockTimes times;
+    TimedAlgorithm timed(alg, &times);
+    run_graph_inline(timed, DriverOptions{});
+    const auto& frames = alg.log().frames;
+    const double n = double(frames.size());
+    std::vector<Eigen::Isometry3d> gt;
+    int keyframes = 0;
+    for (const FramePose& p : frames) {
+      gt.push_back(alg.log().ground_truth.at(p.frame));
+      keyframes += p.new_keyframe;
+    }
+    const TrajectoryMetrics m = evaluate_trajectory(gt, alg.trajectory());
+    std::vector<std::int64_t> revisits;
+    for (const auto& v : meta["revisits"]) revisits.push_back(v["frame"].get<std::int64_t>());
+    std::vector<LoopPair> lp;
+    const adequa::json s = alg.summary();
+    for (const LoopCandidate& l : alg.log().loops)
+      lp.push_back({alg.log().keyframe_frame.at(l.query), alg.log().keyframe_frame.at(l.match), pose_from_array(l.z)});
+    const LoopEvaluation le = evaluate_loops(lp, gt, revisits);
+    st.counters["frames"] = n;
+    st.counters["keyframe_ratio"] = keyframes / n;
+    st.counters["kitti_t_err_pct"] = m.kitti_t_err;
+    st.counters["kitti_r_err_deg100m"] = m.kitti_r_err;
+    st.counters["ate_pct"] = m.ate_percent;
+    st.counters["ate_m"] = m.ate_rmse;
+    st.counters["loops"] = le.detections;
+    st.counters["loop_precision"] = le.precision;
+    st.counters["loop_recall"] = le.recall;
+    st.counters["lost"] = s["lost_frames"].get<double>();
+    double total = 0;
+    for (const auto& [id, ms] : times.ms) {
+      st.counters["ms_" + id] = ms / n;
+      if (id != "source" && id != "sink") total += ms;
+    }
+    st.counters["ms_frame_blocks"] = total / n;  // extraction x2 + mapping + loop + map processing
+  }
+  if (temporary) std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_RenderedLoopSequence)->Unit(benchmark::kSecond)->Iterations(1);
 }  // namespace
 
 BENCHMARK_MAIN();

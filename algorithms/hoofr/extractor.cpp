@@ -1,7 +1,9 @@
 #include "algorithms/hoofr/extractor.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include <opencv2/features2d.hpp>
@@ -91,6 +93,16 @@ HoofrExtractor::HoofrExtractor(ExtractorOptions opts, std::vector<int> pairs)
     orient_w_[2 * m] = std::llround(4096.0 * dx / n2);
     orient_w_[2 * m + 1] = std::llround(4096.0 * dy / n2);
   }
+  // Exact reciprocals for the box means of §2.4.1: floor(n / d) = (n * m_d) >> 40 with
+  // m_d = floor(2^40 / d) + 1 whenever n * d < 2^40 (the error term n * (m_d d - 2^40) / 2^40
+  // stays below 1 / d). A box of size sigma spans at most 2 sigma + 2 pixels a side and its sum
+  // is at most 255 * area, so n * d <= 255 * area^2 < 2^40 for every area in the table.
+  float smax = 0;
+  for (int sc = 0; sc < kScales; ++sc)
+    for (int p = 0; p < kPoints; ++p) smax = std::max(smax, pattern_.at(sc, 0, p).sigma);
+  const std::size_t side = std::size_t(2.0 * double(smax) + 3.0);
+  recip_.resize(side * side + 1, 0);
+  for (std::size_t d = 1; d < recip_.size(); ++d) recip_[d] = ((std::uint64_t(1) << kRecipShift) / d) + 1;
 }
 
 std::vector<cv::Mat> HoofrExtractor::build_pyramid(const cv::Mat& image) const {
@@ -120,13 +132,23 @@ struct ByScore {
 
 std::vector<Corner> HoofrExtractor::detect_level(const cv::Mat& level, int l, int budget) const {
   std::vector<cv::KeyPoint> fast;
-  cv::FAST(level, fast, opts_.fast_threshold, true, cv::FastFeatureDetector::TYPE_9_16);
   const int e = opts_.edge_threshold;
+  // FAST only where corners are kept: the level minus its edge border, widened by 4 pixels. A
+  // corner at distance >= e from the border has its 16-pixel circle (radius 3) and the circles
+  // of its 8 non-maximum-suppression neighbours (radius 4) inside that window, and OpenCV's FAST
+  // computes every pixel at least 3 from the window's edge, so the corners and scores kept are
+  // exactly those of FAST on the whole level; the border strip is simply not computed.
+  const int m = 4, ox = std::max(0, e - m), oy = std::max(0, e - m);
+  const int ex = std::min(level.cols, level.cols - e + m), ey = std::min(level.rows, level.rows - e + m);
+  if (ex - ox > 6 && ey - oy > 6) {
+    cv::FAST(level(cv::Rect(ox, oy, ex - ox, ey - oy)), fast, opts_.fast_threshold, true, cv::FastFeatureDetector::TYPE_9_16);
+  }
   std::vector<Corner> c;
   c.reserve(fast.size());
   for (const cv::KeyPoint& k : fast) {
-    if (k.pt.x < e || k.pt.y < e || k.pt.x >= level.cols - e || k.pt.y >= level.rows - e) continue;
-    c.push_back({k.pt.x, k.pt.y, k.response, l});
+    const float x = k.pt.x + float(ox), y = k.pt.y + float(oy);
+    if (x < e || y < e || x >= level.cols - e || y >= level.rows - e) continue;
+    c.push_back({x, y, k.response, l});
   }
   const bool hess = opts_.score == ScoreType::hessian;
   auto rescore = [&](std::vector<Corner>& v) {
@@ -135,13 +157,16 @@ std::vector<Corner> HoofrExtractor::detect_level(const cv::Mat& level, int l, in
   };
   if (!opts_.bucketing) {
     // First cut: the best 2n by FAST score; second cut: the best n by R (hoofr.md §2.3 4-6).
-    const std::size_t first = std::min(c.size(), std::size_t(2 * std::max(budget, 0)));
-    std::partial_sort(c.begin(), c.begin() + std::ptrdiff_t(first), c.end(), ByScore{});
-    c.resize(first);
+    // ByScore is a total order (no two corners of a level share (y, x)), so selecting with
+    // nth_element and sorting the selection gives exactly partial_sort's result, in linear time.
+    auto best = [](std::vector<Corner>& v, std::size_t n) {
+      if (n < v.size()) std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(n), v.end(), ByScore{});
+      v.resize(n);
+      std::sort(v.begin(), v.end(), ByScore{});
+    };
+    best(c, std::min(c.size(), std::size_t(2 * std::max(budget, 0))));
     rescore(c);
-    const std::size_t second = std::min(c.size(), std::size_t(std::max(budget, 0)));
-    std::partial_sort(c.begin(), c.begin() + std::ptrdiff_t(second), c.end(), ByScore{});
-    c.resize(second);
+    best(c, std::min(c.size(), std::size_t(std::max(budget, 0))));
   } else {
     // Bucketing (hoofr.md §2.8): best per_cell by R in each cell of the grid over the level
     // minus its border; no per-level budget.
@@ -191,17 +216,32 @@ bool HoofrExtractor::inside_border(float x, float y, int scale, int width, int h
   return x >= h + 1 && x <= width - h - 2 && y >= h + 1 && y <= height - h - 2;
 }
 
+namespace {
+// floor(v) as an int without a libm call: identical to int(std::floor(v)) for |v| < 2^31, which
+// every pattern coordinate satisfies.
+inline int floor_int(float v) {
+  const int t = int(v);
+  return t - (v < float(t) ? 1 : 0);
+}
+}  // namespace
+
 void HoofrExtractor::sample(const cv::Mat& integral, float x, float y, int scale, int o, int* out) const {
-  // hoofr.md §2.4.1: the integer mean of a square box read from the integral image.
+  // hoofr.md §2.4.1: the integer mean of a square box read from the integral image. The float
+  // expressions are the specification's, evaluated in the same order; the quotient uses the
+  // exact reciprocal table (see recip_), which gives the same integer as `sum / area`.
   const int stride = int(integral.step1());
   const int* I = integral.ptr<int>(0);
+  const PatternPoint* pts = &pattern_.at(scale, o, 0);
   for (int p = 0; p < kPoints; ++p) {
-    const PatternPoint& pt = pattern_.at(scale, o, p);
+    const PatternPoint& pt = pts[p];
     const float px = x + pt.dx, py = y + pt.dy, s = pt.sigma;
-    const int x0 = int(std::floor(px - s + 0.5f)), x1 = int(std::floor(px + s + 0.5f));
-    const int y0 = int(std::floor(py - s + 0.5f)), y1 = int(std::floor(py + s + 0.5f));
-    const int sum = I[(y1 + 1) * stride + x1 + 1] - I[y0 * stride + x1 + 1] - I[(y1 + 1) * stride + x0] + I[y0 * stride + x0];
-    out[p] = sum / ((x1 - x0 + 1) * (y1 - y0 + 1));
+    const int x0 = floor_int(px - s + 0.5f), x1 = floor_int(px + s + 0.5f);
+    const int y0 = floor_int(py - s + 0.5f), y1 = floor_int(py + s + 0.5f);
+    const int* r0 = I + y0 * stride;
+    const int* r1 = I + (y1 + 1) * stride;
+    const int sum = r1[x1 + 1] - r0[x1 + 1] - r1[x0] + r0[x0];
+    const std::size_t area = std::size_t((x1 - x0 + 1) * (y1 - y0 + 1));
+    out[p] = area < recip_.size() ? int((std::uint64_t(sum) * recip_[area]) >> kRecipShift) : sum / int(area);
   }
 }
 
@@ -228,9 +268,14 @@ void HoofrExtractor::describe(const cv::Mat& integral, const std::vector<Corner>
     const Corner& c = corners[i];
     const int o = orientation(integral, c.x, c.y, c.octave);
     sample(integral, c.x, c.y, c.octave, o, I);
-    Descriptor d;
+    static_assert(std::endian::native == std::endian::little, "descriptor words are stored little-endian");
+    // Branch-free packing (the tests are unpredictable): bit k goes to bit k mod 64 of word k/64,
+    // which on a little-endian machine is bit k mod 8 of byte k/8 (hoofr.md §2.6.2).
+    std::uint64_t w[4] = {0, 0, 0, 0};
     for (int k = 0; k < kPairs; ++k)
-      if (I[pair_a_[std::size_t(k)]] >= I[pair_b_[std::size_t(k)]]) d.set_bit(k);
+      w[k >> 6] |= std::uint64_t(I[pair_a_[std::size_t(k)]] >= I[pair_b_[std::size_t(k)]]) << (k & 63);
+    Descriptor d;
+    std::memcpy(d.bits.data(), w, sizeof w);
     kps[i] = Keypoint{c.x, c.y, c.score, std::uint8_t(c.octave), std::uint8_t(o), 0};
     descs[i] = d;
   }
@@ -259,11 +304,30 @@ FeatureSet HoofrExtractor::extract(const cv::Mat& image, ThreadPool* pool) const
   f.height = image.rows;
   f.keypoints.resize(corners.size());
   f.descriptors.resize(corners.size());
-  auto run = [&](std::size_t b, std::size_t e, int) { describe(integral, corners, b, e, f.keypoints.data(), f.descriptors.data()); };
+  // Describe in raster order of the keypoints, so that neighbouring patterns share cache lines
+  // of the integral image (1.8 MB at 1241x376, larger than a core's L2), then put every result
+  // back at its corner's index: each keypoint is computed independently, so the output is the
+  // same as describing in detection order.
+  const std::size_t n = corners.size();
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = std::uint32_t(i);
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    const Corner &ca = corners[a], &cb = corners[b];
+    return ca.y != cb.y ? ca.y < cb.y : (ca.x != cb.x ? ca.x < cb.x : a < b);
+  });
+  std::vector<Corner> raster(n);
+  for (std::size_t i = 0; i < n; ++i) raster[i] = corners[order[i]];
+  std::vector<Keypoint> kps(n);
+  std::vector<Descriptor> descs(n);
+  auto run = [&](std::size_t b, std::size_t e, int) { describe(integral, raster, b, e, kps.data(), descs.data()); };
   if (pool)
-    pool->parallel_for(corners.size(), run);
+    pool->parallel_for(n, run);
   else
-    run(0, corners.size(), 0);
+    run(0, n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    f.keypoints[order[i]] = kps[i];
+    f.descriptors[order[i]] = descs[i];
+  }
   return f;
 }
 

@@ -86,6 +86,8 @@ class HoofrExtractor {
   std::vector<std::uint8_t> pair_a_, pair_b_;
   RetinaPattern pattern_;
   std::array<std::int64_t, 80> orient_w_{};  // (wx, wy) per orientation pair, fixed point x4096
+  static constexpr int kRecipShift = 40;
+  std::vector<std::uint64_t> recip_;  // exact reciprocals of the box areas (extractor.cpp)
 };
 
 }  // namespace adequa::hoofr

@@ -1,5 +1,6 @@
 #include "algorithms/hoofr/metrics.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "harness/eval/metrics.hpp"
@@ -57,6 +58,50 @@ TrajectoryMetrics evaluate_trajectory(const std::vector<Eigen::Isometry3d>& gt, 
     m.kitti_r_err = k.r_err_deg_per_100m;
   }
   return m;
+}
+
+json LoopEvaluation::to_json() const {
+  return json{{"detections", detections}, {"true_positives", true_positives}, {"false_positives", false_positives},
+              {"revisit_events", events},   {"events_detected", events_detected}, {"precision", precision},
+              {"recall", recall}};
+}
+
+LoopEvaluation evaluate_loops(const std::vector<LoopPair>& loops, const std::vector<Eigen::Isometry3d>& gt,
+                              const std::vector<std::int64_t>& revisit_frames, double max_translation, double max_rotation_deg) {
+  LoopEvaluation e;
+  // Revisit events: runs of consecutive frames (a gap of more than one frame starts a new one).
+  std::vector<std::pair<std::int64_t, std::int64_t>> events;
+  for (std::int64_t f : revisit_frames) {
+    if (!events.empty() && f <= events.back().second + 1)
+      events.back().second = f;
+    else
+      events.emplace_back(f, f);
+  }
+  e.events = int(events.size());
+  std::vector<bool> hit(events.size(), false);
+  for (const LoopPair& l : loops) {
+    ++e.detections;
+    const auto n = std::int64_t(gt.size());
+    const bool known = l.query_frame >= 0 && l.match_frame >= 0 && l.query_frame < n && l.match_frame < n;
+    bool ok = false;
+    if (known) {
+      const Eigen::Isometry3d truth = gt[std::size_t(l.match_frame)].inverse() * gt[std::size_t(l.query_frame)];
+      const Eigen::Isometry3d err = truth.inverse() * l.relative;
+      const double angle = Eigen::AngleAxisd(err.rotation()).angle() * 180.0 / 3.14159265358979323846;
+      ok = err.translation().norm() <= max_translation && angle <= max_rotation_deg;
+    }
+    if (!ok) {
+      ++e.false_positives;
+      continue;
+    }
+    ++e.true_positives;
+    for (std::size_t k = 0; k < events.size(); ++k)
+      if (l.query_frame >= events[k].first && l.query_frame <= events[k].second) hit[k] = true;
+  }
+  e.events_detected = int(std::count(hit.begin(), hit.end(), true));
+  e.precision = e.detections ? double(e.true_positives) / e.detections : 1.0;
+  e.recall = e.events ? double(e.events_detected) / e.events : 1.0;
+  return e;
 }
 
 }  // namespace adequa::hoofr

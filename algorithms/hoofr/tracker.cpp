@@ -104,6 +104,7 @@ void Tracker::add_keyframe(std::int64_t frame, double ts, const Eigen::Isometry3
   }
   keyframes_.push_back(std::move(kf));
   last_keyframe_frame_ = frame;
+  reference_tracked_ = -1;  // measured on the next tracked frame (keyframe decision, §3.5 step 4)
 }
 
 FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left, const FeatureSet* right,
@@ -193,11 +194,24 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
     r.pose = predicted;
     r.state = TrackState::lost;
   }
-  // hoofr.md §3.5 step 4: at least keyframe_interval frames, or inliers below 0.75 x the
-  // reference keyframe's stereo points, provided there are at least min_inliers inliers. A lost
-  // frame with a stereo pair starts a new keyframe at the predicted pose so that tracking recovers.
+  // hoofr.md §3.5 step 4: at least keyframe_interval frames, or the tracked points fall below
+  // 0.75 x what the reference keyframe could track, provided there are at least min_inliers
+  // inliers. A lost frame with a stereo pair starts a new keyframe at the predicted pose so that
+  // tracking recovers.
+  //
+  // "What the reference keyframe could track" is ORB-SLAM2's nRefMatches: the reference
+  // keyframe's points that are actually re-observed, not every point it triangulated. Comparing
+  // with all stereo points (as this code first did) made every frame a keyframe: on a rendered
+  // street about 93 % of the 2000 left keypoints have a stereo match, but the one-to-one,
+  // ratio-tested projection search re-finds at most ~70 % of the keypoints and PnP keeps ~80 % of
+  // those, so inliers / stereo points stays near 0.55 even between consecutive frames. Without
+  // the covisibility bookkeeping ORB-SLAM2 uses to count re-observed points, the reference count
+  // here is the inlier count of the first frame tracked after the keyframe was made (the same
+  // local map, one frame of motion): the rule then fires when tracking has lost a quarter of
+  // what it had just after the keyframe.
+  if (pnp.ok && reference_tracked_ < 0) reference_tracked_ = pnp.inliers;
   const bool due = frame - last_keyframe_frame_ >= opts_.keyframe_interval ||
-                   double(pnp.inliers) < opts_.keyframe_ratio * double(ref->points.size());
+                   (reference_tracked_ > 0 && double(pnp.inliers) < opts_.keyframe_ratio * double(reference_tracked_));
   if (stereo && int(pts.size()) >= opts_.min_inliers && ((pnp.ok && due) || !pnp.ok)) {
     add_keyframe(frame, ts, r.pose, left, std::move(pts));
     r.new_keyframe = true;

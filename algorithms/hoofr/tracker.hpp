@@ -98,6 +98,7 @@ class Tracker {
   Eigen::Isometry3d last_ = Eigen::Isometry3d::Identity(), velocity_ = Eigen::Isometry3d::Identity();
   bool has_last_ = false;
   std::int64_t last_keyframe_frame_ = 0;
+  int reference_tracked_ = -1;  // inliers of the first frame tracked after the newest keyframe
 };
 
 // Pose (T_wc) from OpenCV's rvec/tvec (world to camera) and back.

@@ -297,3 +297,30 @@ TEST(HoofrExtract, RejectsNonGreyImages) {
   EXPECT_THROW(x.extract(cv::Mat()), adequa::InputError);
   EXPECT_THROW(HoofrExtractor(ExtractorOptions{}, std::vector<int>(10, 0)), adequa::InputError);
 }
+
+// Pins the extractor's exact output (keypoints and descriptors, byte for byte) on fixed images,
+// so that speed work cannot change what it computes: the OpenCL extractor is written against
+// these semantics. The hashes were taken before any optimisation, from the scalar reference.
+// They depend on OpenCV 4.6's FAST and bilinear resize (Debian 12); a different OpenCV may
+// legitimately change them.
+TEST(HoofrExtract, PinnedOutputOnFixedImages) {
+  using adequa::hoofr::test::feature_hash;
+  const cv::Mat img = adequa::hoofr::test::pinned_texture(1241, 376, 7);
+  const HoofrExtractor x = make();
+  const FeatureSet f = x.extract(img);
+  EXPECT_EQ(f.size(), 1999u);
+  EXPECT_EQ(feature_hash(f), "4ad53b0ce7f9020e");
+  adequa::ThreadPool pool(2);
+  EXPECT_EQ(feature_hash(x.extract(img, &pool)), "4ad53b0ce7f9020e");
+  ExtractorOptions ob;
+  ob.bucketing = true;
+  ob.fast_threshold = 7;
+  const FeatureSet fb = make(ob).extract(img);
+  EXPECT_EQ(fb.size(), 15637u);
+  EXPECT_EQ(feature_hash(fb), "4339159bf3efbc0f");
+  if (!adequa::hoofr::test::have_kitti()) GTEST_SKIP() << "shared KITTI sample absent";
+  const cv::Mat k = cv::imread((adequa::hoofr::test::kitti_sample() / "image_0/000000.png").string(), cv::IMREAD_GRAYSCALE);
+  const FeatureSet fk = x.extract(k);
+  EXPECT_EQ(fk.size(), 1998u);
+  EXPECT_EQ(feature_hash(fk), "c4ffcd1c27aaf33f");
+}

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/features2d.hpp>
 
+#include "algorithms/hoofr/opencl/ocl_hoofr.hpp"
 #include "algorithms/hoofr/pair_table.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
@@ -115,17 +116,23 @@ class SourceBlock final : public BlockImpl {
 
 class ExtractionBlock final : public BlockImpl {
  public:
-  explicit ExtractionBlock(std::shared_ptr<const FeatureExtractor> x) : x_(std::move(x)) {}
+  // capacity: the graph's declared bytes of the features edge. The record is padded with zeros
+  // to it, so that every unit's port (and every transfer) carries the declared size; the header
+  // count says how many keypoints are valid.
+  ExtractionBlock(std::shared_ptr<const FeatureExtractor> x, std::size_t capacity) : x_(std::move(x)), capacity_(capacity) {}
   void process(BlockContext& ctx) override {
     const cv::Mat img = view_image(ctx.input_as<std::byte>("image"));
     FeatureSet f;
     if (!img.empty()) f = x_->extract(img, pool_of(ctx));
-    Buffer& b = ctx.output("features", feature_bytes(f.size()));
+    const std::size_t used = feature_bytes(f.size());
+    Buffer& b = ctx.output("features", std::max(used, capacity_));
     pack_features(f, b.view_mut<std::byte>());
+    std::memset(b.host.data() + used, 0, b.bytes - used);
   }
 
  private:
   std::shared_ptr<const FeatureExtractor> x_;
+  std::size_t capacity_;
 };
 
 class MappingBlock final : public BlockImpl {
@@ -270,11 +277,11 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
   const std::uint64_t kf = keyframe_bytes(std::size_t(opts_.extraction.nfeatures), std::size_t(opts_.extraction.nfeatures) / 2);
   const double kf_rate = 1.0 / opts_.tracking.keyframe_interval;
   graph_.name = "hoofr";
-  graph_.add_block({.id = "source", .group = "Source", .kinds = {"cpu"}, .outputs = {{"left", "image"}, {"right", "image"}}});
+  graph_.add_block({.id = "source", .group = "Source", .kinds = {"cpu"}, .outputs = {{"left", "image"}, {"right", "image"}}, .io = true});
   for (const char* side : {"left", "right"})
     graph_.add_block({.id = std::string("extract_") + side,
                       .group = "Extraction",
-                      .kinds = {"cpu", "cpu_pool"},
+                      .kinds = {"cpu", "cpu_pool", "opencl"},
                       .inputs = {{"image", "image"}},
                       .outputs = {{"features", "features"}},
                       .functions = {"adequa::hoofr::HoofrExtractor::build_pyramid", "adequa::hoofr::HoofrExtractor::detect",
@@ -282,14 +289,14 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
                       .splittable = true});
   graph_.add_block({.id = "mapping",
                     .group = "Mapping",
-                    .kinds = {"cpu", "cpu_pool"},
+                    .kinds = {"cpu", "cpu_pool", "opencl"},
                     .inputs = {{"left_image", "image"}, {"right_image", "image"}, {"left_features", "features"},
                                {"right_features", "features"}, {"correction", "poses"}},
                     .outputs = {{"pose", "frame_pose"}, {"keyframe", "keyframe"}},
                     .functions = {"adequa::hoofr::match_stereo", "adequa::hoofr::match_grid", "adequa::hoofr::pnp_ransac"}});
   graph_.add_block({.id = "loop_detection",
                     .group = "Loop detection",
-                    .kinds = {"cpu", "cpu_pool"},
+                    .kinds = {"cpu", "cpu_pool", "opencl"},
                     .inputs = {{"keyframe", "keyframe"}},
                     .outputs = {{"loop", "loop"}},
                     .functions = {"adequa::hoofr::Vocabulary::transform", "adequa::hoofr::LoopDetector::verify"},
@@ -304,7 +311,8 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
   graph_.add_block({.id = "sink",
                     .group = "Sink",
                     .kinds = {"cpu"},
-                    .inputs = {{"pose", "frame_pose"}, {"keyframe", "keyframe"}, {"loop", "loop"}, {"correction", "poses"}}});
+                    .inputs = {{"pose", "frame_pose"}, {"keyframe", "keyframe"}, {"loop", "loop"}, {"correction", "poses"}},
+                    .io = true});
   graph_.connect("source", "left", "extract_left", "image", img);
   graph_.connect("source", "right", "extract_right", "image", img);
   graph_.connect("source", "left", "mapping", "left_image", img);
@@ -329,15 +337,38 @@ std::int64_t HoofrSlam::frames_available() const {
 
 void HoofrSlam::begin_run(int) { *log_ = RunLog{}; }
 
-std::unique_ptr<BlockImpl> HoofrSlam::make_block(const BlockSpec& b, Unit&) {
+std::unique_ptr<BlockImpl> HoofrSlam::make_block(const BlockSpec& b, Unit& unit) {
+  if (unit.kind() == "opencl") {
+#ifdef ADEQUA_HAVE_OPENCL
+    // Extraction, Mapping and Loop detection (algorithms/hoofr/opencl/); the others have none.
+    ocl::OclConfig c{&opts_, cam_, pairs_, vocabulary_,
+                     opts_.vocabulary.empty() ? default_vocabulary_path() : std::filesystem::path(opts_.vocabulary)};
+    if (auto impl = ocl::make_block(b, c)) return impl;
+#endif
+    throw InputError("mapping", "hoofr block " + b.id + " on opencl unit " + unit.id(), "a block with an opencl implementation");
+  }
   if (b.id == "source") return std::make_unique<SourceBlock>(dataset_, log_);
   if (b.id == "extract_left" || b.id == "extract_right")
-    return std::make_unique<ExtractionBlock>(std::shared_ptr<const FeatureExtractor>(make_extractor(opts_.extractor, opts_.extraction, pairs_)));
+    return std::make_unique<ExtractionBlock>(std::shared_ptr<const FeatureExtractor>(make_extractor(opts_.extractor, opts_.extraction, pairs_)),
+                                             feature_bytes(std::size_t(opts_.extraction.nfeatures)));
   if (b.id == "mapping") return std::make_unique<MappingBlock>(cam_, opts_.tracking);
   if (b.id == "loop_detection") return std::make_unique<LoopBlock>(vocabulary_, cam_, opts_.loop, opts_.tracking);
   if (b.id == "map_processing") return std::make_unique<MapProcessingBlock>(opts_.pose_graph);
   if (b.id == "sink") return std::make_unique<SinkBlock>(log_);
   throw std::logic_error("hoofr has no block " + b.id);
+}
+
+std::optional<Mapping> HoofrSlam::accel_mapping(const Platform& p) const {
+  // Table VI of the founding paper moves Mapping and Loop detection to the GPU (47 % faster
+  // each); Extraction keeps its CPU time (8.6 ms in every column), and Map processing, a
+  // sequential pose-graph optimisation, has no GPU implementation here.
+  const UnitSpec* acc = p.first_of_kind("opencl");
+  const UnitSpec* cpu = p.first_of_kind("cpu");
+  if (!acc || !cpu) return std::nullopt;
+  Mapping m;
+  for (const BlockSpec& b : graph_.blocks)
+    m.assignment[b.id] = (b.id == "mapping" || b.id == "loop_detection") ? acc->id : cpu->id;
+  return m;
 }
 
 std::vector<Eigen::Isometry3d> HoofrSlam::trajectory() const {

@@ -66,6 +66,9 @@ class HoofrSlam final : public Algorithm {
   std::unique_ptr<BlockImpl> make_block(const BlockSpec& block, Unit& unit) override;
   void end_run(int run, const std::filesystem::path& out, bool complete) override;
   json summary() const override;
+  // The founding paper's CPU-GPU mapping (paper-tables.md, Table VI): Mapping and Loop detection
+  // on the platform's first opencl unit, everything else on its first cpu unit.
+  std::optional<Mapping> accel_mapping(const Platform& platform) const override;
 
   const RunLog& log() const { return *log_; }
   // Final T_wc of every processed frame: its reference keyframe's latest pose times its

@@ -3,19 +3,17 @@
 //   adequa profile import FILE [--blocks MAP.json] [--functions] [--json] [--out DIR]
 //   adequa profile merge A.json B.json ... --out DIR [--json]
 //   adequa profile table PROFILE.json [--json]
-#include <sys/utsname.h>
-#include <unistd.h>
-
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <thread>
 
 #include <fmt/format.h>
 
 #include "harness/cli/common.hpp"
-#include "harness/exec/callgrind_toggle.hpp"
+#include "harness/report/callgrind_profile.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/progress.hpp"
@@ -28,170 +26,51 @@ namespace {
 namespace fs = std::filesystem;
 namespace cg = adequa::callgrind;
 
-json machine_info() {
-  json m;
-  struct utsname u {};
-  if (::uname(&u) == 0) {
-    m["system"] = std::string(u.sysname) + " " + u.release;
-    m["arch"] = u.machine;
-    m["host"] = u.nodename;
-  }
-  std::ifstream cpu("/proc/cpuinfo");
-  for (std::string line; std::getline(cpu, line);)
-    if (line.rfind("model name", 0) == 0) {
-      auto k = line.find(':');
-      if (k != std::string::npos) m["cpu"] = line.substr(k + 2);
-      break;
-    }
-  m["cores"] = std::thread::hardware_concurrency();
-  return m;
-}
-
-// Block id -> group from a graph.json written by the profiled run (empty when absent).
-std::map<std::string, std::string> graph_groups(const fs::path& graph_file) {
-  std::map<std::string, std::string> g;
-  if (!fs::exists(graph_file)) return g;
-  Graph graph = Graph::load(graph_file.string());
-  for (const auto& b : graph.blocks) g[b.id] = b.group.empty() ? b.id : b.group;
-  return g;
-}
-
-void write_outputs(const Profile& p, const fs::path& dir, const std::string& title) {
-  ensure_writable_dir(dir);
-  cg::Table1 t = cg::table1(p, (dir / "profile.json").string());
-  p.save((dir / "profile.json").string());
-  write_file_atomic(dir / "table1.md", cg::table1_markdown(t, title));
-  write_file_atomic(dir / "table1.csv", cg::table1_csv(t));
-}
+void write_outputs(const Profile& p, const fs::path& dir, const std::string& title) { report::write_table1_outputs(p, dir, title); }
 
 void print_table(const Profile& p, const std::string& where, const std::string& title) {
   std::string s = cg::table1_markdown(cg::table1(p, where), title);
   std::fwrite(s.data(), 1, s.size(), stdout);
 }
 
-// ---- adequa profile (run) ---------------------------------------------------------------------
+// ---- adequa profile (run): harness/report/callgrind_profile.hpp does the work -------------------
 
 struct RunProfileArgs {
   AlgorithmArgs algo;
   std::string out, valgrind, platform, mode = "cpu";
   std::int64_t frames = 100, warmup = 0;
-  bool json = false, separate_threads = false;
+  bool json = false, separate_threads = false, resume = false;
 };
 
 void run_profile(const RunProfileArgs& a) {
-  if (a.out.empty()) throw InputError("adequa profile", "no --out", "--out DIR (e.g. profiles/<name>)");
-  if (a.algo.algorithm.empty() == a.algo.graph.empty())
-    throw InputError("adequa profile", a.algo.algorithm.empty() ? "neither --algorithm nor --graph" : "both --algorithm and --graph",
-                     "exactly one of --algorithm NAME or --graph FILE (or a subcommand: import, merge, table)");
-  if (a.frames <= 0) throw InputError("--frames", std::to_string(a.frames), "a positive frame count");
-  const std::string valgrind = find_valgrind(a.valgrind);
-  const fs::path out(a.out);
-  ensure_writable_dir(out);
-  const fs::path run_dir = out / "run";
-  const fs::path partial = out / fmt::format(".callgrind.out.{}.partial", ::getpid());
-  const fs::path raw = out / "callgrind.out";
-  std::error_code ec;
-  fs::remove(partial, ec);
-
-  CallgrindLaunch l;
-  l.valgrind = valgrind;
-  l.out_file = partial;
-  l.log_file = out / "valgrind.log";
-  l.stdout_file = out / "run.log";  // the run's own report; ours goes to stdout
-  if (a.separate_threads) l.options.push_back("--separate-threads=yes");
-  l.program = {fs::read_symlink("/proc/self/exe").string(), "run"};
-  auto add = [&](const char* flag, const std::string& v) {
-    if (!v.empty()) {
-      l.program.push_back(flag);
-      l.program.push_back(v);
-    }
-  };
-  add("--algorithm", a.algo.algorithm);
-  add("--graph", a.algo.graph);
-  add("--preset", a.algo.preset);
-  add("--dataset", a.algo.dataset);
-  add("--compat", a.algo.compat);
-  add("--extractor", a.algo.extractor);
-  add("--platform", a.platform);
-  add("--mode", a.mode);
-  add("--frames", std::to_string(a.frames));
-  if (a.warmup) add("--warmup", std::to_string(a.warmup));
-  l.program.insert(l.program.end(), {"--runs", "1", "--model", "sync", "--no-trace", "--callgrind", "--out", run_dir.string()});
-
-  std::fprintf(stderr, "adequa profile: running %s for %lld frames under callgrind (about 50x slower than native); valgrind log: %s\n",
-               a.algo.name().c_str(), (long long)a.frames, l.log_file.c_str());
-  CallgrindRunResult r = run_under_callgrind(l);
-  if (r.exit_code != 0) {
-    for (const auto& f : cg::profile_files(partial)) fs::remove(f, ec);
-    if (r.exit_code == 130) throw Interrupted();
-    std::string msg = fmt::format("the profiled run exited with status {} (its message is above; valgrind's log: {})", r.exit_code, l.log_file.string());
-    // Valgrind 3.19 stops at instructions it does not model (e.g. RDTSCP when the CPU does not
-    // advertise it): say which function and library, it is not the run's fault.
-    std::ifstream log(l.log_file);
-    for (std::string line; std::getline(log, line);)
-      if (line.find("Unrecognised instruction") != std::string::npos) {
-        std::string at;
-        std::getline(log, at);
-        auto k = at.find(": ");
-        throw std::runtime_error("valgrind cannot run " + l.program.front() + ": unrecognised instruction in " +
-                                 (k == std::string::npos ? at : at.substr(k + 2)) + " (see " + l.log_file.string() + ")");
-      }
-    if (r.exit_code == 2) throw InputError("adequa profile", msg, "a run that `adequa run` accepts");
-    throw std::runtime_error(msg);
-  }
-  // Callgrind wrote `partial` (and partial-NN per thread with --separate-threads): parse, then
-  // rename into place, so a failed profile leaves no raw file behind.
-  std::vector<fs::path> files = cg::profile_files(partial);
-  Progress progress("parsing callgrind output", files.size(), "files");
-  cg::Attribution att;
+  report::ProfileRequest q;
+  q.algorithm = a.algo.algorithm;
+  q.graph = a.algo.graph;
+  q.preset = a.algo.preset;
+  q.dataset = a.algo.dataset;
+  q.compat = a.algo.compat;
+  q.extractor = a.algo.extractor;
+  q.platform = a.platform;
+  q.mode = a.mode;
+  q.frames = a.frames;
+  q.warmup = a.warmup;
+  q.out = a.out;
+  q.valgrind = a.valgrind;
+  q.separate_threads = a.separate_threads;
+  q.resume = a.resume;
+  report::ProfileResult r;
   try {
-    att = cg::attribute_by_parts(files);
-  } catch (...) {
-    for (const auto& f : files) fs::remove(f, ec);
+    r = report::profile_under_callgrind(q);
+  } catch (const Interrupted&) {
+    std::fprintf(stderr, "adequa profile: interrupted; the partial callgrind output is %s/callgrind.out.partial (status.json: partial), no profile written\n",
+                 a.out.c_str());
     throw;
   }
-  progress.set(files.size());
-  progress.finish();
-  std::vector<std::string> raw_files;
-  for (const auto& f : files) {
-    std::string name = f.filename().string();
-    fs::path dest = out / ("callgrind.out" + name.substr(partial.filename().string().size()));
-    fs::rename(f, dest);
-    raw_files.push_back(dest.string());
-  }
-  att.files = raw_files;
-  // One-part files that callgrind_annotate and KCachegrind read whole: all blocks, and each block.
-  std::string command0;
-  for (const auto& s : r.argv) command0 += (command0.empty() ? "" : " ") + s;
-  {
-    cg::CostTable all;
-    for (const auto& b : att.blocks) {
-      all.merge(b.table);
-      std::string safe;
-      for (char ch : b.id) safe += (std::isalnum((unsigned char)ch) || ch == '-' || ch == '_') ? ch : '_';
-      write_file_atomic(out / ("callgrind.block-" + safe + ".out"), cg::to_callgrind_text(b.table, command0, "block:" + b.id));
-    }
-    write_file_atomic(out / "callgrind.blocks.out", cg::to_callgrind_text(all, command0, "all blocks"));
-  }
-
-  json meta;
-  std::string command;
-  for (const auto& s : r.argv) command += (command.empty() ? "" : " ") + s;
-  meta["command"] = command;
-  meta["valgrind"] = valgrind_version(valgrind);
-  meta["tool_options"] = {"--tool=callgrind", "--cache-sim=yes", "--collect-atstart=no", "--combine-dumps=yes"};
-  meta["algorithm"] = a.algo.name();
-  if (!a.algo.preset.empty()) meta["preset"] = a.algo.preset;
-  meta["dataset"] = a.algo.dataset;
-  meta["frames"] = a.frames;
-  meta["mode"] = a.mode;
-  meta["machine"] = machine_info();
-  Profile p = cg::to_profile(att, graph_groups(run_dir / "graph.json"), meta);
-  write_outputs(p, out, "Table I — " + a.algo.name() + " workload per block (callgrind)");
-  if (a.json) print_json(p.to_json());
+  if (r.reused) std::fprintf(stderr, "adequa profile: --resume: %s is complete for these inputs; kept\n", r.profile_file.c_str());
+  if (a.json) print_json(r.profile.to_json());
   else {
-    print_table(p, (out / "profile.json").string(), "Table I — " + a.algo.name());
-    std::printf("\nprofile: %s\nraw callgrind: %s (%zu part(s))\n", (out / "profile.json").c_str(), raw.c_str(), att.parts);
+    print_table(r.profile, r.profile_file.string(), "Table I — " + a.algo.name());
+    std::printf("\nprofile: %s\nraw callgrind: %s (%zu part(s))\n", r.profile_file.c_str(), r.raw_file.c_str(), r.parts);
   }
 }
 
@@ -251,6 +130,7 @@ void register_profile(CLI::App& app) {
   c->add_option("--mode", a->mode, "Mode of the profiled run (default cpu)")->check(CLI::IsMember({"cpu", "multicore", "accel"}));
   c->add_flag("--separate-threads", a->separate_threads, "One callgrind file per thread (--separate-threads=yes)");
   c->add_flag("--json", a->json, "Print profile.json on standard output");
+  c->add_flag("--resume", a->resume, "Keep a complete profile made with the same inputs in --out instead of profiling again");
   c->callback([c, a] {
     if (!c->get_subcommands().empty()) return;  // import / merge / table ran
     run_profile(*a);

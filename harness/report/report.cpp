@@ -1,0 +1,723 @@
+// The report: tables, figures and report.md from the folders the pipeline wrote, and the
+// `--paper` report from profiles/paper/. Reads files only; every figure comes from records.
+#include <algorithm>
+#include <cmath>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "harness/graph/graph.hpp"
+#include "harness/model/mapping.hpp"
+#include "harness/report/internal.hpp"
+#include "harness/report/reproduce.hpp"
+#include "harness/report/tables.hpp"
+#include "harness/util/error.hpp"
+#include "harness/util/fs.hpp"
+#include "harness/util/plot.hpp"
+#include "harness/util/stats.hpp"
+#include "partitioner/callgrind/blocks.hpp"
+#include "partitioner/solve/solver.hpp"
+
+namespace adequa::report {
+namespace fs = std::filesystem;
+namespace cg = adequa::callgrind;
+
+// ---- measured profile ---------------------------------------------------------------------------
+
+std::vector<int> fit_runs(const RunFolder& f) {
+  const auto& r = f.complete_runs;
+  if (r.size() <= 1) return r;
+  return std::vector<int>(r.begin(), r.begin() + long((r.size() + 1) / 2));
+}
+std::vector<int> check_runs(const RunFolder& f) {
+  const auto& r = f.complete_runs;
+  if (r.size() <= 1) return r;
+  return std::vector<int>(r.begin() + long((r.size() + 1) / 2), r.end());
+}
+RunFolder subset(const RunFolder& f, const std::vector<int>& runs) {
+  RunFolder s = f;
+  std::set<int> keep(runs.begin(), runs.end());
+  s.rows.clear();
+  for (const auto& r : f.rows)
+    if (keep.count(r.run)) s.rows.push_back(r);
+  s.complete_runs = runs;
+  return s;
+}
+
+MeasuredProfile measured_profile(const fs::path& sdir, const std::vector<std::string>& modes, const fs::path& root, bool fit_only) {
+  MeasuredProfile mp;
+  mp.profile.meta = {{"source", "adequa reproduce: mean time per invocation from the records of the mapping runs"},
+                     {"fit_runs_only", fit_only}};
+  for (const std::string& mode : modes) {
+    if (mode == "partitioned") continue;
+    RunFolder f = read_run_folder(sdir / mode, mode, root);
+    if (!f.usable()) continue;
+    if (fit_only) f = subset(f, fit_runs(f));
+    std::map<std::string, std::string> kind_of;
+    for (auto it = f.summary["units"].begin(); it != f.summary["units"].end(); ++it) kind_of[it.key()] = it.value().value("kind", "");
+    std::map<std::string, std::vector<double>> ms;
+    std::map<int, std::set<std::int64_t>> frames;
+    for (const auto& r : f.rows) {
+      frames[r.run].insert(r.frame);
+      if (!r.transfer()) ms[r.block].push_back(r.ms());
+    }
+    std::size_t nframes = 0;
+    for (const auto& [run, fr] : frames) nframes += fr.size();
+    std::map<std::string, std::string> groups;
+    if (fs::exists(f.dir / "graph.json")) {
+      Graph g = Graph::load((f.dir / "graph.json").string());
+      for (const auto& b : g.blocks) {
+        groups[b.id] = b.group;
+        mp.profile.blocks[b.id].io = b.io;
+      }
+    }
+    for (const auto& [block, xs] : ms) {
+      std::string kind = kind_of[f.block_unit[block]];
+      BlockProfile& bp = mp.profile.blocks[block];
+      bp.group = groups[block];
+      if (bp.time_ms.count(kind)) continue;
+      SampleStats st = compute_stats(xs);
+      TimeEstimate t;
+      t.mean = st.mean;
+      t.std = st.std;
+      t.n = st.n;
+      t.detail = {{"median", st.median}, {"p95", st.p95}, {"from", f.rel + "/records.csv"}, {"runs", f.complete_runs}};
+      bp.time_ms[kind] = t;
+      if (nframes) bp.activation = std::min(1.0, double(xs.size()) / double(nframes));
+    }
+    mp.used.push_back(fmt::format("{} runs {}", f.rel, fmt::join(f.complete_runs, " ")));
+  }
+  fs::path cgp = sdir / "profile" / "profile.json";
+  if (fs::exists(cgp) && fs::exists(sdir / "profile" / "status.json") &&
+      load_json_file(sdir / "profile" / "status.json").value("status", "") == "complete") {
+    Profile c = Profile::load(cgp.string());
+    for (auto& [id, b] : mp.profile.blocks)
+      if (auto it = c.blocks.find(id); it != c.blocks.end()) b.events = it->second.events;
+    mp.profile.events = c.events;
+  }
+  return mp;
+}
+
+namespace {
+
+std::string slug(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (std::isalnum((unsigned char)c)) o += char(std::tolower((unsigned char)c));
+    else if (!o.empty() && o.back() != '-') o += '-';
+  }
+  while (!o.empty() && o.back() == '-') o.pop_back();
+  return o;
+}
+
+std::string pct(double v) { return std::isnan(v) ? "n/a" : fmt::format("{:.2f}", v); }
+
+struct TableFiles {
+  std::string md, csv, tex, json;
+};
+TableFiles write_table_files(const BuiltTable& t, const fs::path& dir, const fs::path& root) {
+  ensure_writable_dir(dir);
+  std::string base = slug(t.spec.id);
+  write_file_atomic(dir / (base + ".md"), "## " + t.spec.id + " — " + t.spec.title + "\n\n" + table_markdown(t));
+  write_file_atomic(dir / (base + ".csv"), table_csv(t));
+  write_file_atomic(dir / (base + ".tex"), table_latex(t));
+  write_file_atomic(dir / (base + ".json"), dump_pretty(table_json(t)));
+  auto rel = [&](const std::string& ext) { return fs::relative(dir / (base + ext), root).string(); };
+  return {rel(".md"), rel(".csv"), rel(".tex"), rel(".json")};
+}
+
+std::optional<Profile> load_paper(const Plan& plan, const TableSpec& t) {
+  if (t.paper_profile.empty()) return std::nullopt;
+  fs::path p = plan.resolve(t.paper_profile);
+  if (!fs::exists(p)) return std::nullopt;
+  return Profile::load(p.string());
+}
+
+// Per frame count of the growth x-variable from the algorithm's output file (GrowthSpec).
+std::map<std::int64_t, double> growth_x(const GrowthSpec& g, const fs::path& dir, std::string* why) {
+  std::map<std::int64_t, double> at;
+  fs::path f = dir / g.file;
+  if (!fs::exists(f)) {
+    *why = "no " + g.file + " in " + dir.string();
+    return at;
+  }
+  json j = load_json_file(f);
+  JsonView v(j, f.string());
+  JsonView arr = v.at(g.array);
+  arr.require_array();
+  for (std::size_t i = 0; i < arr.size(); ++i) {
+    std::int64_t fr = arr.at(i).at(g.frame_key).get_int();
+    double c = g.count_key.empty() ? 1.0 : double(arr.at(i).at(g.count_key).get_int()) + 1.0;
+    if (g.count_key.empty()) at[fr] += c;
+    else at[fr] = std::max(at[fr], c);
+  }
+  // Running value: count (or 1 + largest id) among entries up to each frame.
+  double run = 0;
+  for (auto& [fr, c] : at) {
+    run = g.count_key.empty() ? run + c : std::max(run, c);
+    c = run;
+  }
+  return at;
+}
+
+double value_at(const std::map<std::int64_t, double>& m, std::int64_t frame) {
+  auto it = m.upper_bound(frame);
+  if (it == m.begin()) return 0;
+  return std::prev(it)->second;
+}
+
+struct StudyFacts {
+  std::string id, title;
+  double frame_cpu = NAN, frame_multi = NAN, multi_acc = NAN;
+  double first_q = NAN, last_q = NAN;  // mean ms per frame in the first and last quarter (cpu)
+  std::string growth_label;
+  double growth_slope = NAN;           // ms per 1000 x units (sum of blocks)
+  std::string accel_status;
+  std::vector<std::pair<std::string, double>> accel_rows;  // row, acc % vs multicore
+  std::string biggest_group_ours, biggest_group_paper;
+};
+
+}  // namespace
+
+ReproduceResult write_report(const Plan& plan, const Platform& platform, const fs::path& out, const json& context_in) {
+  // Rewriting a report without new context (tests, tools) keeps the context of the run that made it.
+  json context = context_in;
+  if (context.empty() && fs::exists(out / "reproduce.json")) context = load_json_file(out / "reproduce.json").value("context", json::object());
+  ReproduceResult res;
+  res.out = out;
+  json summary = {{"format", "adequa.reproduce/1"}, {"context", context}, {"platform", platform.name}, {"studies", json::object()}};
+  const fs::path tables_dir = out / "tables", fig_dir = out / "figures";
+  ensure_writable_dir(tables_dir);
+  ensure_writable_dir(fig_dir);
+  std::string md;
+  md += "# Reproduction of the paper's study on " + platform.name + "\n\n";
+  md += "Paper: \"Workload Partitioning of a Bio-inspired Simultaneous Localization and Mapping Algorithm on an Embedded "
+        "Architecture\" (published values: `profiles/paper/`, `../shared/design/paper-tables.md`).\n\n";
+  md += "## How this was made\n\n";
+  md += "```sh\n" + context.value("command", std::string("adequa reproduce")) + "\n```\n\n";
+  const json& proto = context.value("protocol", json::object());
+  md += fmt::format("- protocol: {} runs × {} frames (+{} warm-up frames per run), {} model{}; the paper: 20 runs over at least 1000 timestamps\n",
+                    proto.value("runs", 0), proto.value("frames", 0), proto.value("warmup", 0), proto.value("model", std::string("sync")),
+                    context.value("quick", false) ? " (`--quick`)" : "");
+  md += "- platform: `" + context.value("platform_source", platform.name) + "`: ";
+  for (const auto& u : platform.units) md += fmt::format("{} ({}, {} thread(s), memory {}) ", u.id, u.kind, u.threads, u.memory);
+  md += "\n";
+  if (context.contains("machine")) md += "- machine: " + context["machine"].value("cpu", std::string("?")) + ", " + std::to_string(context["machine"].value("cores", 0)) + " hardware threads, " + context["machine"].value("system", std::string("")) + "\n";
+  md += "- plan: `" + context.value("plan", std::string("")) + "` (studies, table layouts, paper values)\n";
+  if (context.contains("wall_s")) md += fmt::format("- wall time of this command: {:.1f} s\n", context["wall_s"].get<double>());
+  if (context.value("interrupted", false))
+    md += "- **interrupted**: the tables below hold only what completed; `--resume` continues the missing and partial runs\n";
+  if (context.contains("steps") && !context["steps"].empty()) {
+    md += "\n| step | status | wall s |\n|---|---|---:|\n";
+    for (const auto& s : context["steps"]) md += fmt::format("| {} | {} | {:.1f} |\n", s["step"].get<std::string>(), s["status"].get<std::string>(), s["wall_s"].get<double>());
+  }
+  md += "\n";
+
+  std::vector<StudyFacts> facts;
+  for (const Study& st : plan.studies) {
+    const fs::path sdir = out / st.id;
+    if (!fs::exists(sdir)) continue;
+    StudyFacts sf;
+    sf.id = st.id;
+    sf.title = st.title;
+    json sj = {{"algorithm", st.algorithm}, {"preset", st.preset}, {"mappings", json::object()}, {"tables", json::object()}};
+    md += "# " + st.title + "\n\n";
+    std::map<std::string, RunFolder> folders;
+    md += "## Runs\n\n| mapping | status | complete runs | frames per run | folder | note |\n|---|---|---:|---:|---|---|\n";
+    for (const std::string& mode : st.modes) {
+      RunFolder f = read_run_folder(sdir / mode, mode, out);
+      md += fmt::format("| {} | {} | {}/{} | {} | `{}` | {} |\n", mode, f.status, f.complete_runs.size(), f.runs_requested, f.frames, f.rel, f.reason);
+      for (const auto& r : f.runs)
+        if (r.status != "complete")
+          md += fmt::format("| | run {} {} | | {}/{} frames | `{}/records.partial.csv` | not averaged |\n", r.run, r.status, r.frames_done,
+                            r.frames_planned, f.rel);
+      json runs = json::array();
+      for (const auto& r : f.runs) runs.push_back({{"run", r.run}, {"status", r.status}, {"frames_done", r.frames_done}});
+      sj["mappings"][mode] = {{"status", f.status}, {"reason", f.reason}, {"complete_runs", f.complete_runs}, {"runs", runs}, {"folder", f.rel}};
+      folders.emplace(mode, std::move(f));
+    }
+    md += "\nOnly complete runs enter the tables; a partial run (interrupted) or a failed mapping is listed here and nowhere averaged in.\n\n";
+
+    // ---- Table I ----
+    md += "## Table I — " + st.title + " workload per functional block (callgrind)\n\n";
+    fs::path pdir = sdir / "profile";
+    std::string pstatus = "not run (`--no-profile` or profiling disabled in the plan)";
+    if (fs::exists(pdir / "status.json")) {
+      json ps = load_json_file(pdir / "status.json");
+      pstatus = ps.value("status", std::string("?")) + (ps.contains("note") ? ": " + ps["note"].get<std::string>() : "");
+    }
+    if (fs::exists(pdir / "profile.json") && pstatus.rfind("complete", 0) == 0) {
+      Profile prof = Profile::load((pdir / "profile.json").string());
+      cg::Table1 t1 = cg::table1(prof, (pdir / "profile.json").string());
+      std::string ours = cg::table1_markdown(t1, "Table I (ours)");
+      // Demote the writer's headings under ours.
+      std::string demoted;
+      for (std::size_t p = 0; p < ours.size();) {
+        std::size_t e = ours.find('\n', p);
+        std::string line = ours.substr(p, e == std::string::npos ? std::string::npos : e - p + 1);
+        if (line.rfind("# ", 0) == 0) line = "";
+        else if (line.rfind("## ", 0) == 0) line = "###" + line.substr(2);
+        demoted += line;
+        p = e == std::string::npos ? ours.size() : e + 1;
+      }
+      md += "Profile: `" + fs::relative(pdir / "profile.json", out).string() + "` (" + std::to_string(prof.meta.value("frames", 0)) +
+            " frames under callgrind; command in its meta).\n\n" + demoted + "\n";
+      if (!st.table1_paper.empty()) {
+        std::string cmp = "### Per group, beside the paper's " + st.table1_source + "\n\n| FB group (ours) | paper's group | CPU workload % (ours) | (paper) | cache reads % (ours) | (paper) | cache writes % (ours) | (paper) |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
+        std::string csv = "group,paper_group,cpu_pct,paper_cpu_pct,reads_pct,paper_reads_pct,writes_pct,paper_writes_pct,source\n";
+        double best = -1, bestp = -1;
+        for (const auto& pg : st.table1_paper) {
+          const cg::TableRow* row = nullptr;
+          for (const auto& g : t1.groups)
+            if (g.name == pg.group) row = &g;
+          auto o = [&](double v) { return row ? fmt::format("{:.2f}", v) : std::string("—"); };
+          cmp += fmt::format("| {} | {} | {} | {:.2f} | {} | {:.2f} | {} | {:.2f} |\n", pg.group, pg.paper_group, o(row ? row->cpu_pct : 0), pg.cpu,
+                             o(row ? row->reads_pct : 0), pg.reads, o(row ? row->writes_pct : 0), pg.writes);
+          csv += fmt::format("\"{}\",\"{}\",{},{},{},{},{},{},\"{}\"\n", pg.group, pg.paper_group, row ? fmt::format("{:.4f}", row->cpu_pct) : "", pg.cpu,
+                             row ? fmt::format("{:.4f}", row->reads_pct) : "", pg.reads, row ? fmt::format("{:.4f}", row->writes_pct) : "", pg.writes,
+                             fs::relative(pdir / "profile.json", out).string());
+          if (row && row->cpu_pct > best) best = row->cpu_pct, sf.biggest_group_ours = pg.group;
+          if (pg.cpu > bestp) bestp = pg.cpu, sf.biggest_group_paper = pg.group;
+        }
+        md += cmp + "\n";
+        write_file_atomic(tables_dir / ("table-i-" + slug(st.id) + ".md"), "## Table I — " + st.title + "\n\n" + demoted + "\n" + cmp);
+        write_file_atomic(tables_dir / ("table-i-" + slug(st.id) + ".csv"), csv);
+      } else {
+        md += "The paper has no Table I for this algorithm (its Table I profiles RatSLAM only).\n\n";
+        write_file_atomic(tables_dir / ("table-i-" + slug(st.id) + ".md"), "## Table I — " + st.title + "\n\n" + demoted);
+      }
+      write_file_atomic(tables_dir / ("table-i-" + slug(st.id) + ".blocks.csv"), cg::table1_csv(t1));
+      sj["table1"] = cg::table1_json(t1);
+    } else {
+      md += "Not available: " + pstatus + ".\n\n";
+    }
+
+    // ---- Tables IV–VII ----
+    const TableSpec* first_table = nullptr;
+    for (const TableSpec& ts : plan.tables) {
+      if (ts.study != st.id) continue;
+      if (!first_table) first_table = &ts;
+      std::optional<Profile> paper = load_paper(plan, ts);
+      BuiltTable bt = build_table(ts, folders, paper ? &*paper : nullptr);
+      TableFiles tf = write_table_files(bt, tables_dir, out);
+      md += "## " + ts.id + " — " + ts.title + "\n\n" + table_markdown(bt) + "\nFiles: `" + tf.md + "`, `" + tf.csv + "`, `" + tf.tex + "`, `" + tf.json +
+            "` (every cell with the records and runs it came from).\n\n";
+      sj["tables"][ts.id] = table_json(bt);
+    }
+
+    // ---- Predicted versus measured ----
+    md += "## Predicted (partitioner) versus measured (executor)\n\n";
+    MeasuredProfile mp = measured_profile(sdir, st.modes, out, true);
+    const RunFolder* any = nullptr;
+    for (const auto& [m, f] : folders)
+      if (f.usable() && fs::exists(f.dir / "graph.json")) any = &f;
+    if (!any || mp.used.empty()) {
+      md += "Not available: no complete run to take block times from.\n\n";
+    } else {
+      try {
+        Graph g = Graph::load((any->dir / "graph.json").string());
+        partition::BuildOptions bo;
+        bo.profile_where = "measured profile";
+        partition::Problem p = partition::build_problem(g, mp.profile, platform, bo);
+        partition::Options po;
+        po.model = partition::parse_model(st.partition_model);
+        po.objective = partition::Objective::Latency;
+        md += "Block times for the model: the mean per invocation over the first half of each mapping's complete runs (" +
+              fmt::format("{}", fmt::join(mp.used, "; ")) +
+              "); measured: the other half (all runs when there is one; the partitioner's mapping never fed the model). "
+              "Predicted frame = the sync schedule's expected latency (blocks weighted by how often they run, plus modelled transfers); "
+              "measured frame = Σ block and transfer times per frame.\n\n";
+        md += "| mapping | block | unit | predicted ms | measured ms (± std over runs, n) | error % |\n|---|---|---|---:|---:|---:|\n";
+        std::string csv = "mapping,block,unit,predicted_ms,measured_ms,measured_std_ms,n_runs,error_pct,source_records,source_runs\n";
+        json pj = json::object();
+        for (const auto& [mode, f0] : folders) {
+          if (!f0.usable()) continue;
+          RunFolder f = mode == "partitioned" ? f0 : subset(f0, check_runs(f0));
+          Mapping m = Mapping::load((f.dir / "mapping.json").string());
+          partition::Summary s;
+          s.solver = "given";
+          s.assignment = partition::assignment_from(p, m, (f.dir / "mapping.json").string());
+          partition::finish_summary(p, po, s);
+          for (const auto& task : s.schedule.tasks) {
+            const std::string& b = p.blocks[task.block];
+            Cell c = block_invocation_cell(f, b);
+            double pred = task.end - task.start;
+            double err = c.available && c.mean > 0 ? (pred - c.mean) / c.mean * 100 : NAN;
+            md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", mode, b, p.units[task.unit].id, fmt_ms(pred),
+                              c.available ? fmt::format("{} ± {} ({})", fmt_ms(c.mean), fmt_ms(c.std), c.n_runs) : "—", pct(err));
+            csv += fmt::format("{},{},{},{:.6f},{},{},{},{},{},\"{}\"\n", mode, b, p.units[task.unit].id, pred, c.available ? fmt::format("{:.6f}", c.mean) : "",
+                               c.available ? fmt::format("{:.6f}", c.std) : "", c.n_runs, std::isnan(err) ? "" : fmt::format("{:.3f}", err),
+                               f.rel + "/records.csv", fmt::format("{}", fmt::join(f.complete_runs, " ")));
+          }
+          Cell fc = frame_time_cell(f);
+          double err = fc.available && fc.mean > 0 ? (s.eval.latency_ms - fc.mean) / fc.mean * 100 : NAN;
+          md += fmt::format("| **{}** | **per frame** | | **{}** | **{}** | **{}** |\n", mode, fmt_ms(s.eval.latency_ms),
+                            fc.available ? fmt::format("{} ± {} ({})", fmt_ms(fc.mean), fmt_ms(fc.std), fc.n_runs) : "—", pct(err));
+          csv += fmt::format("{},frame,,{:.6f},{},{},{},{},{},\"{}\"\n", mode, s.eval.latency_ms, fc.available ? fmt::format("{:.6f}", fc.mean) : "",
+                             fc.available ? fmt::format("{:.6f}", fc.std) : "", fc.n_runs, std::isnan(err) ? "" : fmt::format("{:.3f}", err),
+                             f.rel + "/records.csv", fmt::format("{}", fmt::join(f.complete_runs, " ")));
+          pj[mode] = {{"predicted_frame_ms", s.eval.latency_ms}, {"measured_frame", fc.to_json()}, {"error_pct", std::isnan(err) ? json(nullptr) : json(err)}};
+        }
+        write_file_atomic(tables_dir / ("predicted-vs-measured-" + slug(st.id) + ".csv"), csv);
+        md += "\nFile: `tables/predicted-vs-measured-" + slug(st.id) + ".csv`.";
+        if (fs::exists(sdir / "partitioned.mapping.json")) md += " The partitioner's mapping: `" + st.id + "/partitioned.mapping.json`.";
+        md += "\n\n";
+        sj["predicted_vs_measured"] = pj;
+      } catch (const std::exception& e) {
+        md += std::string("Not available: ") + e.what() + "\n\n";
+      }
+    }
+
+    // ---- Fig. 7 ----
+    std::vector<TableRowSpec> rows;
+    if (first_table) rows = first_table->rows;
+    else if (any) {
+      Graph g = Graph::load((any->dir / "graph.json").string());
+      for (const auto& b : g.blocks)
+        if (!b.io) rows.push_back({b.id, b.group, "", {b.id}});
+    }
+    md += "## Fig. 7 — acceleration per block and time per frame, per mapping\n\n";
+    auto cpu_it = folders.find("cpu");
+    if (cpu_it == folders.end() || !cpu_it->second.usable()) {
+      md += "Not available: no complete single-core CPU run to compare against.\n\n";
+    } else {
+      json fig = {{"title", st.title + ": acceleration vs single-core CPU, and time per frame"}, {"rows", json::array()}, {"series", json::array()}, {"frames", json::array()}};
+      for (const auto& r : rows) fig["rows"].push_back(r.label);
+      std::vector<std::string> all_blocks;
+      for (const auto& r : rows) all_blocks.insert(all_blocks.end(), r.blocks.begin(), r.blocks.end());
+      for (const auto& [mode, f] : folders) {
+        if (!f.usable()) continue;
+        Cell tot = block_time_cell(f, all_blocks);
+        fig["frames"].push_back({{"label", mode}, {"ms", tot.mean}, {"std", tot.std}});
+        if (mode == "cpu") continue;
+        json vals = json::array();
+        for (const auto& r : rows) {
+          Cell a = block_time_cell(f, r.blocks), b = block_time_cell(cpu_it->second, r.blocks);
+          vals.push_back(a.available && b.available ? json(acceleration_pct(a.mean, b.mean)) : json(nullptr));
+        }
+        fig["series"].push_back({{"label", mode + " vs cpu (ours)"}, {"values", vals}});
+      }
+      for (const TableSpec& ts : plan.tables) {
+        if (ts.study != st.id) continue;
+        std::optional<Profile> paper = load_paper(plan, ts);
+        if (!paper) continue;
+        BuiltTable bt = build_paper_table(ts, *paper);
+        for (std::size_t k = 0; k < ts.accels.size(); ++k) {
+          json vals = json::array();
+          for (std::size_t i = 0; i < rows.size() && i < bt.rows.size(); ++i) vals.push_back(bt.rows[i].paper_acc[k] ? json(*bt.rows[i].paper_acc[k]) : json(nullptr));
+          fig["series"].push_back({{"label", "paper " + ts.id + ": " + ts.accels[k].of + " vs " + ts.accels[k].vs}, {"values", vals}, {"paper", true}});
+        }
+        if (!bt.rows.empty() && bt.rows.back().is_total)
+          for (std::size_t c = 0; c < ts.columns.size(); ++c)
+            if (bt.rows.back().paper[c]) fig["frames"].push_back({{"label", "paper " + ts.id + " " + ts.columns[c].mode}, {"ms", *bt.rows.back().paper[c]}, {"std", 0}, {"paper", true}});
+      }
+      fs::path png = fig_dir / ("fig7-" + slug(st.id) + ".png");
+      write_file_atomic(fig_dir / ("fig7-" + slug(st.id) + ".json"), dump_pretty(fig));
+      bool ok = run_plot("fig7", fig, png);
+      md += ok ? "![Fig. 7](figures/fig7-" + slug(st.id) + ".png)\n\n" : "The plot could not be drawn (python3/matplotlib missing); data: `figures/fig7-" + slug(st.id) + ".json`.\n\n";
+      md += "Our bars: acceleration % of each mapping against our single-core CPU run; the paper's bars (hatched) are its CPU-GPU "
+            "against its multi-core CPU (the paper's Fig. 7 compares the same two of its columns). Data: `figures/fig7-" + slug(st.id) + ".json`.\n\n";
+    }
+
+    // ---- Growth ----
+    {
+      std::string gmode = st.growth ? st.growth->mode : "cpu";
+      auto it = folders.find(gmode);
+      md += "## Growth — per-frame time of each block over the run\n\n";
+      if (it == folders.end() || !it->second.usable()) {
+        md += "Not available: no complete " + gmode + " run.\n\n";
+      } else {
+        const RunFolder& f = it->second;
+        int run = f.complete_runs.back();
+        std::string why;
+        std::map<std::int64_t, double> xs;
+        std::string xlabel = "frame";
+        if (st.growth) {
+          xs = growth_x(*st.growth, f.dir, &why);
+          xlabel = st.growth->label;
+        }
+        std::map<std::string, std::map<std::int64_t, double>> per_block;
+        std::map<std::int64_t, double> frame_sum;
+        for (const auto& r : f.rows) {
+          if (r.run != run || r.transfer()) continue;
+          bool listed = rows.empty();
+          for (const auto& rr : rows) listed |= std::find(rr.blocks.begin(), rr.blocks.end(), r.block) != rr.blocks.end();
+          if (!listed) continue;
+          per_block[r.block][r.frame] += r.ms();
+          frame_sum[r.frame] += r.ms();
+        }
+        if (st.growth && xs.empty()) {
+          md += "The x axis (" + xlabel + ") is not available: " + why + "; plotted against the frame index instead.\n\n";
+          xlabel = "frame";
+        }
+        auto xof = [&](std::int64_t fr) { return xlabel == "frame" ? double(fr) : value_at(xs, fr); };
+        json gj = {{"title", st.title + ": per-frame time (" + gmode + ", run " + std::to_string(run) + ")"}, {"xlabel", xlabel}, {"ylabel", "ms per frame"}, {"series", json::array()}};
+        for (const auto& [b, m] : per_block) {
+          json x = json::array(), y = json::array();
+          for (const auto& [fr, v] : m) x.push_back(xof(fr)), y.push_back(v);
+          gj["series"].push_back({{"label", b}, {"x", x}, {"y", y}});
+        }
+        std::vector<double> sx, sy;
+        for (const auto& [fr, v] : frame_sum) sx.push_back(xof(fr)), sy.push_back(v);
+        double sl = slope(sx, sy);
+        sf.growth_label = xlabel;
+        sf.growth_slope = sl * 1000;
+        std::size_t q = sy.size() / 4;
+        if (q > 0) {
+          double a = 0, b = 0;
+          for (std::size_t i = 0; i < q; ++i) a += sy[i], b += sy[sy.size() - 1 - i];
+          sf.first_q = a / double(q);
+          sf.last_q = b / double(q);
+        }
+        gj["fit"] = {{"slope_ms_per_1000", sl * 1000}};
+        fs::path png = fig_dir / ("growth-" + slug(st.id) + ".png");
+        write_file_atomic(fig_dir / ("growth-" + slug(st.id) + ".json"), dump_pretty(gj));
+        bool ok = run_plot("growth", gj, png);
+        md += ok ? "![growth](figures/growth-" + slug(st.id) + ".png)\n\n" : "(plot not drawn; data in `figures/growth-" + slug(st.id) + ".json`)\n\n";
+        md += fmt::format("Sum of the blocks: least-squares slope {} ms per 1000 {}; mean {} ms per frame over the first quarter of the frames, {} ms over the last quarter "
+                          "(from `{}/records.csv`, run {}).\n\n",
+                          pct(sl * 1000), xlabel, fmt_ms(sf.first_q), fmt_ms(sf.last_q), f.rel, run);
+      }
+    }
+
+    // ---- CPU load (Figs. 8–9) and power ----
+    md += "## CPU load over the run (the paper's Figs. 8–9)\n\n";
+    {
+      json lj = {{"title", st.title + ": CPU load"}, {"series", json::array()}};
+      unsigned hw = context.contains("machine") ? context["machine"].value("cores", 1u) : 1u;
+      std::string tab = "| mapping | process CPU load, mean % of " + std::to_string(hw) + " hardware threads | unit busy % (from records) |\n|---|---:|---|\n";
+      std::string power = "| mapping | source | mean W | mJ per frame |\n|---|---|---:|---:|\n";
+      bool any_load = false;
+      for (const auto& [mode, f] : folders) {
+        if (!f.usable()) continue;
+        int run = f.complete_runs.back();
+        fs::path lf = f.dir / "cpu_load" / ("run-" + std::to_string(run) + ".csv");
+        double mean_load = NAN;
+        if (fs::exists(lf)) {
+          std::string text = read_text_file(lf);
+          std::vector<std::pair<double, double>> pts;  // wall s, cpu s
+          std::size_t p = text.find('\n');
+          while (p != std::string::npos && p + 1 < text.size()) {
+            std::size_t e = text.find('\n', p + 1);
+            std::string line = text.substr(p + 1, e == std::string::npos ? std::string::npos : e - p - 1);
+            p = e;
+            auto c1 = line.find(','), c2 = line.rfind(',');
+            if (c1 == std::string::npos || c2 == c1) continue;
+            pts.push_back({std::stod(line.substr(c1 + 1, c2 - c1 - 1)) * 1e-9, std::stod(line.substr(c2 + 1)) * 1e-9});
+          }
+          json t = json::array(), y = json::array();
+          const std::size_t step = std::max<std::size_t>(1, pts.size() / 100);
+          for (std::size_t i = step; i < pts.size(); i += step) {
+            double dw = pts[i].first - pts[i - step].first, dc = pts[i].second - pts[i - step].second;
+            if (dw <= 0) continue;
+            t.push_back(pts[i].first - pts.front().first);
+            y.push_back(100.0 * dc / dw / double(std::max(1u, hw)));
+          }
+          if (pts.size() > 1 && pts.back().first > pts.front().first)
+            mean_load = 100.0 * (pts.back().second - pts.front().second) / (pts.back().first - pts.front().first) / double(std::max(1u, hw));
+          lj["series"].push_back({{"label", mode + " (process CPU)"}, {"t", t}, {"y", y}});
+          any_load = true;
+        }
+        json busy = unit_load_series(f, run, 250);
+        std::string busy_txt;
+        double wall_ms = 0;
+        {
+          std::int64_t t0 = -1, t1 = 0;
+          for (const auto& r : f.rows)
+            if (r.run == run) t0 = t0 < 0 ? r.start_ns : std::min(t0, r.start_ns), t1 = std::max(t1, r.end_ns);
+          wall_ms = t0 < 0 ? 0 : double(t1 - t0) * 1e-6;
+        }
+        std::map<std::string, double> busy_ms;
+        for (const auto& r : f.rows)
+          if (r.run == run && !r.transfer()) busy_ms[r.unit] += r.ms();
+        for (const auto& [u, b] : busy_ms) busy_txt += fmt::format("{} {:.1f} % ", u, wall_ms > 0 ? 100 * b / wall_ms : 0.0);
+        for (auto it2 = busy.begin(); it2 != busy.end(); ++it2) {
+          json t = json::array(), y = json::array();
+          for (const auto& pt : it2.value()) t.push_back(pt[0]), y.push_back(pt[1]);
+          lj["series"].push_back({{"label", mode + ": " + it2.key() + " busy (records)"}, {"t", t}, {"y", y}, {"dashed", true}});
+        }
+        tab += fmt::format("| {} | {} | {} |\n", mode, pct(mean_load), busy_txt);
+        // Power: RAPL when the session could read it, else the platform's power model.
+        Cell fc = frame_time_cell(f);
+        if (fs::exists(f.dir / "power.json")) {
+          json pj = load_json_file(f.dir / "power.json");
+          double w = pj.value("mean_w", 0.0);
+          power += fmt::format("| {} | measured: {} | {:.2f} | {} |\n", mode, pj.value("source", std::string("RAPL")), w, fc.available ? fmt::format("{:.2f}", w * fc.mean) : "—");
+        } else {
+          double p_w = 0;
+          bool figures = false;
+          for (const auto& u : platform.units) {
+            figures |= u.power_active_w > 0 || u.power_idle_w > 0;
+            double share = wall_ms > 0 ? std::min(1.0, busy_ms[u.id] / wall_ms) : 0;
+            p_w += share * u.power_active_w + (1 - share) * u.power_idle_w;
+          }
+          if (figures)
+            power += fmt::format("| {} | model (platform power_w × unit busy share; not measured) | {:.2f} | {} |\n", mode, p_w,
+                                 fc.available ? fmt::format("{:.2f}", p_w * fc.mean) : "—");
+          else
+            power += fmt::format("| {} | not available: no readable powercap/RAPL counters here and the platform file gives no power figures | — | — |\n", mode);
+        }
+      }
+      if (any_load) {
+        fs::path png = fig_dir / ("cpu-load-" + slug(st.id) + ".png");
+        write_file_atomic(fig_dir / ("cpu-load-" + slug(st.id) + ".json"), dump_pretty(lj));
+        if (run_plot("cpu_load", lj, png)) md += "![CPU load](figures/cpu-load-" + slug(st.id) + ".png)\n\n";
+      }
+      md += tab + "\nProcess CPU load: CPU time of the whole process over wall time between frames (`<mapping>/cpu_load/run-N.csv`, last complete run), "
+                  "100 % = every hardware thread busy; unit busy %: share of the run's span in which a block ran on the unit (records.csv). "
+                  "The paper's Figs. 8–9 plot per-core load on its machines; ours is this machine's.\n\n";
+      md += "## Power\n\n" + power + "\n";
+    }
+
+    // ---- facts for the discussion ----
+    {
+      auto fc = [&](const char* m) -> double {
+        auto it = folders.find(m);
+        if (it == folders.end() || !it->second.usable()) return NAN;
+        std::vector<std::string> bl;
+        for (const auto& r : rows) bl.insert(bl.end(), r.blocks.begin(), r.blocks.end());
+        Cell c = bl.empty() ? frame_time_cell(it->second) : block_time_cell(it->second, bl);
+        return c.available ? c.mean : NAN;
+      };
+      sf.frame_cpu = fc("cpu");
+      sf.frame_multi = fc("multicore");
+      sf.multi_acc = acceleration_pct(sf.frame_multi, sf.frame_cpu);
+      auto ai = folders.find("accel");
+      sf.accel_status = ai == folders.end() ? "not in the plan" : ai->second.status + (ai->second.reason.empty() ? "" : ": " + ai->second.reason);
+      if (ai != folders.end() && ai->second.usable()) {
+        auto mi = folders.find("multicore");
+        for (const auto& r : rows) {
+          Cell a = block_time_cell(ai->second, r.blocks);
+          Cell b = mi != folders.end() ? block_time_cell(mi->second, r.blocks) : Cell{};
+          if (a.available && b.available) sf.accel_rows.push_back({r.label, acceleration_pct(a.mean, b.mean)});
+        }
+      }
+    }
+    facts.push_back(sf);
+    summary["studies"][st.id] = sj;
+  }
+
+  // ---- Discussion ----
+  md += "# Discussion: which of the paper's conclusions hold here\n\n";
+  md += "Generated from the figures above (this machine and this run; re-read it after a full-protocol run).\n\n";
+  for (const auto& f : facts) {
+    md += "**" + f.title + ".** ";
+    if (!std::isnan(f.multi_acc))
+      md += fmt::format("Multi-core vs single-core CPU: {} → {} ms per frame over the paper's blocks, acceleration {} % — the paper's \"multi-core hardly "
+                        "accelerates\" {}. ",
+                        fmt_ms(f.frame_cpu), fmt_ms(f.frame_multi), pct(f.multi_acc),
+                        f.multi_acc < 0    ? "holds (multi-core is even slower here)"
+                        : f.multi_acc < 10 ? "holds"
+                                           : "does not hold here (the data-parallel blocks do gain from the second core)");
+    else md += "Multi-core vs single-core: not measured. ";
+    if (!std::isnan(f.first_q) && f.first_q > 0) {
+      double ratio = f.last_q / f.first_q;
+      md += fmt::format("Cost over the run: {} ms per frame in the first quarter, {} ms in the last ({}×; slope {} ms per 1000 {}) — {}. ", fmt_ms(f.first_q),
+                        fmt_ms(f.last_q), fmt::format("{:.2f}", ratio), pct(f.growth_slope), f.growth_label,
+                        ratio > 1.25 ? "it grows" : ratio < 0.8 ? "it falls" : "it stays about flat");
+    }
+    if (!std::isnan(f.frame_cpu))
+      md += fmt::format("Against the paper's 33 ms real-time budget: {} ms per frame on one core ({}). ", fmt_ms(f.frame_cpu),
+                        f.frame_cpu <= 33 ? "met" : "missed");
+    if (!f.accel_rows.empty()) {
+      md += "CPU+accelerator vs multi-core per row:";
+      for (const auto& [r, a] : f.accel_rows) md += fmt::format(" {} {} %;", r, pct(a));
+      md += " ";
+    } else {
+      md += "The accelerator conclusion (\"the GPU pays off for image/matching blocks, not the sequential map blocks\") cannot be tested here: CPU+accelerator " +
+            f.accel_status + ". ";
+    }
+    if (!f.biggest_group_ours.empty())
+      md += "Table I: the largest share of instructions is in " + f.biggest_group_ours + " here, in " + f.biggest_group_paper + " in the paper" +
+            (f.biggest_group_ours == f.biggest_group_paper ? " (agrees)." : " (differs).");
+    md += "\n\n";
+  }
+  md += "The paper's timings come from an i7 laptop with an MX110 and a Jetson TX1 on real datasets (New College, KITTI 07); ours from this "
+        "machine on the datasets named above, with OpenCL on POCL (a CPU device) as the only accelerator, so absolute times are not comparable — "
+        "the ratios and trends are what to compare.\n";
+
+  write_file_atomic(out / "report.md", md);
+  write_file_atomic(out / "reproduce.json", dump_pretty(summary));
+  res.report = out / "report.md";
+  res.summary = summary;
+  return res;
+}
+
+// ---- --paper ------------------------------------------------------------------------------------
+
+ReproduceResult reproduce_paper(const fs::path& plan_file_in, const fs::path& out_in) {
+  fs::path plan_file = plan_file_in.empty() ? source_dir() / "scenarios" / "reproduce.json" : plan_file_in;
+  Plan plan = load_plan(plan_file, source_dir());
+  fs::path out = out_in.empty() ? fs::path("results") / "paper" : out_in;
+  ensure_writable_dir(out);
+  out = fs::absolute(out).lexically_normal();
+  const fs::path tables_dir = out / "tables", map_dir = out / "mappings";
+  std::string md = "# The paper's tables, recomputed\n\n```sh\nadequa reproduce --paper --out " + out.string() +
+                   "\n```\n\nEvery percentage below is recomputed from the paper's own times (acceleration % = (1 − t_accel / t_base) × 100); "
+                   "the printed value is in brackets and marked ⚠ where the two differ by more than the print's rounding allows (0.02 points for two decimals, 0.5 for a whole number).\n\n";
+  json summary = {{"format", "adequa.reproduce-paper/1"}, {"plan", plan_file.string()}, {"tables", json::object()}, {"partitions", json::array()}};
+  int flagged = 0;
+  for (const TableSpec& ts : plan.tables) {
+    std::optional<Profile> paper = load_paper(plan, ts);
+    if (!paper) continue;
+    BuiltTable bt = build_paper_table(ts, *paper);
+    TableFiles tf = write_table_files(bt, tables_dir, out);
+    md += "## " + ts.id + " — " + ts.title + "\n\n" + table_markdown(bt) + "\nFiles: `" + tf.csv + "`, `" + tf.tex + "`.\n\n";
+    summary["tables"][ts.id] = table_json(bt);
+    flagged += int(bt.notes.size());
+  }
+  md += "## The partitioner's decisions on the paper's platforms\n\n";
+  md += "| case | model | solver | mapping | predicted ms per frame | the paper's CPU-GPU version, predicted | optimal |\n|---|---|---|---|---:|---:|---|\n";
+  for (const PaperPartition& pp : plan.paper_partitions) {
+    Graph g = Graph::load(plan.resolve(pp.graph).string());
+    Profile prof = Profile::load(plan.resolve(pp.profile).string());
+    Platform plat = Platform::load(plan.resolve(pp.platform).string());
+    partition::BuildOptions bo;
+    bo.graph_where = pp.graph;
+    bo.profile_where = pp.profile;
+    bo.platform_where = pp.platform;
+    partition::Problem p = partition::build_problem(g, prof, plat, bo);
+    for (const std::string& model : pp.models) {
+      const bool draw = model == pp.models.front();  // one Gantt chart per case
+      partition::Options po;
+      po.model = partition::parse_model(model);
+      po.solver = po.model == partition::Model::Sync && partition::not_applicable("mincut", p, po).empty() ? "mincut" : "exhaustive";
+      partition::Summary s = partition::solve(p, po);
+      json inputs = {{"graph", pp.graph}, {"profile", pp.profile}, {"platform", pp.platform}};
+      json mj = partition::mapping_json(p, s, po, inputs);
+      ensure_writable_dir(map_dir);
+      std::string name = slug(pp.name + "-" + model);
+      write_file_atomic(map_dir / (name + ".mapping.json"), dump_pretty(mj));
+      if (draw) run_plot("gantt", partition::gantt_data(p, s.schedule, pp.name + " (" + model + ")"), map_dir / (name + ".gantt.png"));
+      std::string assign;
+      for (std::size_t b = 0; b < s.assignment.size(); ++b) {
+        if (g.blocks[b].io) continue;
+        assign += (assign.empty() ? "" : ", ") + p.blocks[b] + "→" + p.units[s.assignment[b]].id;
+      }
+      std::string paper_pred = "—";
+      if (!pp.paper_mapping.empty()) {
+        Mapping m = Mapping::load(plan.resolve(pp.paper_mapping).string());
+        partition::Summary ps;
+        ps.solver = "given";
+        ps.assignment = partition::assignment_from(p, m, pp.paper_mapping);
+        partition::finish_summary(p, po, ps);
+        paper_pred = fmt_ms(ps.eval.latency_ms);
+      }
+      md += fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", pp.name, model, s.solver, assign, fmt_ms(s.eval.latency_ms), paper_pred, s.optimal ? "yes" : "no");
+      summary["partitions"].push_back({{"case", pp.name}, {"model", model}, {"solver", s.solver}, {"predicted_ms", s.eval.latency_ms},
+                                       {"mapping", "mappings/" + name + ".mapping.json"}, {"optimal", s.optimal}});
+    }
+  }
+  md += "\nMappings and Gantt charts: `mappings/`. Link and power figures of the paper's platforms are nominal (see `scenarios/`), the block "
+        "times are the paper's; the copies the model adds are an upper estimate (the paper's CPU-GPU times already include its copies).\n";
+  summary["flagged"] = flagged;
+  write_file_atomic(out / "report.md", md);
+  write_file_atomic(out / "reproduce-paper.json", dump_pretty(summary));
+  ReproduceResult r;
+  r.out = out;
+  r.report = out / "report.md";
+  r.summary = summary;
+  return r;
+}
+
+}  // namespace adequa::report

@@ -1,0 +1,412 @@
+// harness/report: the paper's table arithmetic and layout, the traceability of every cell to
+// run records, failed and interrupted runs reported but never averaged, and `adequa reproduce`
+// end to end on tiny frame counts.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "harness/model/platform.hpp"
+#include "harness/report/plan.hpp"
+#include "harness/report/records.hpp"
+#include "harness/report/reproduce.hpp"
+#include "harness/report/tables.hpp"
+#include "harness/util/error.hpp"
+#include "harness/util/fs.hpp"
+#include "harness/util/json.hpp"
+
+namespace fs = std::filesystem;
+using adequa::json;
+using namespace adequa::report;
+
+namespace {
+
+fs::path tmp_root() {
+  static fs::path d = [] {
+    fs::path p = fs::temp_directory_path() / ("adequa_report_" + std::to_string(::getpid()));
+    fs::remove_all(p);
+    fs::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result run_adequa(const std::string& args, const std::string& prefix = "") {
+  fs::path out = tmp_root() / "stdout.txt", err = tmp_root() / "stderr.txt";
+  std::string cmd = prefix.empty() ? std::string(ADEQUA_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string()
+                                   : "bash -c '" + std::string(ADEQUA_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string() + prefix + "'";
+  if (std::getenv("ADEQUA_TEST_VERBOSE")) std::fprintf(stderr, "%s\n", cmd.c_str());
+  int rc = std::system(cmd.c_str());
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, adequa::read_text_file(out), adequa::read_text_file(err)};
+}
+
+Plan source_plan() { return load_plan(fs::path(ADEQUA_SOURCE_DIR) / "scenarios" / "reproduce.json", ADEQUA_SOURCE_DIR); }
+
+const TableSpec& spec(const Plan& p, const std::string& id) {
+  for (const auto& t : p.tables)
+    if (t.id == id) return t;
+  throw std::runtime_error("no " + id);
+}
+
+// A results folder as run_session writes it: summary.json and records.csv, with per (run, frame,
+// block) the duration ms_of(run, frame, block) in ns, blocks one after another.
+struct FakeRun {
+  std::vector<std::string> blocks;
+  int runs = 2;
+  int frames = 4;
+  std::set<int> partial;  // runs marked partial (their rows go to records.partial.csv)
+  bool leak_partial_rows = false;  // also put a partial run's rows into records.csv (must be ignored)
+};
+
+double ms_of(int run, int frame, std::size_t b, double scale) { return scale * (1.0 + double(b) + 0.5 * run + 0.1 * frame); }
+
+void write_fake(const fs::path& dir, const FakeRun& f, double scale, const std::string& mode) {
+  fs::create_directories(dir);
+  std::string csv = "run,frame,block,unit,start_ns,end_ns,bytes,device_ns\n", partial = csv;
+  json runs = json::array();
+  std::int64_t t = 0;
+  for (int r = 0; r < f.runs; ++r) {
+    bool part = f.partial.count(r) > 0;
+    int nf = part ? f.frames / 2 : f.frames;
+    for (int fr = 0; fr < nf; ++fr)
+      for (std::size_t b = 0; b < f.blocks.size(); ++b) {
+        std::int64_t d = std::int64_t(std::llround(ms_of(r, fr, b, scale) * 1e6));
+        std::string row = std::to_string(r) + "," + std::to_string(fr) + "," + f.blocks[b] + ",cpu0," + std::to_string(t) + "," + std::to_string(t + d) + ",,\n";
+        t += d + 1000;
+        (part ? partial : csv) += row;
+        if (part && f.leak_partial_rows) csv += row;
+      }
+    runs.push_back({{"run", r}, {"status", part ? "partial" : "complete"}, {"frames_done", nf}, {"frames_planned", f.frames}});
+  }
+  json s = {{"format", "adequa.run/1"}, {"name", "fake"}, {"mode", mode}, {"model", "sync"}, {"runs_requested", f.runs}, {"frames", f.frames},
+            {"warmup", 0}, {"runs", runs}, {"units", {{"cpu0", {{"kind", "cpu"}, {"memory", "host"}}}}}};
+  adequa::write_file_atomic(dir / "summary.json", adequa::dump_pretty(s));
+  adequa::write_file_atomic(dir / "records.csv", csv);
+  if (!f.partial.empty()) adequa::write_file_atomic(dir / "records.partial.csv", partial);
+}
+
+// The expected cell by the paper's protocol: per run the mean per frame of the summed blocks,
+// then the mean over complete runs.
+double expected_cell(const FakeRun& f, const std::vector<std::size_t>& blocks, double scale) {
+  double sum = 0;
+  int n = 0;
+  for (int r = 0; r < f.runs; ++r) {
+    if (f.partial.count(r)) continue;
+    double run = 0;
+    for (int fr = 0; fr < f.frames; ++fr)
+      for (std::size_t b : blocks) run += ms_of(r, fr, b, scale);
+    sum += run / f.frames;
+    ++n;
+  }
+  return sum / n;
+}
+
+}  // namespace
+
+TEST(ReportArithmetic, AccelerationPercentIsOneMinusRatio) {
+  EXPECT_NEAR(acceleration_pct(31.93, 183.17), 82.57, 0.005);  // Table IV FB1
+  EXPECT_NEAR(acceleration_pct(0.09, 0.13), 30.77, 0.005);     // Table V FB5: the paper prints 30.73
+  EXPECT_NEAR(acceleration_pct(27.88, 52.76), 47.16, 0.005);   // Table VI Mapping, against multi-core
+  EXPECT_DOUBLE_EQ(acceleration_pct(2.0, 2.0), 0.0);
+  EXPECT_LT(acceleration_pct(3.0, 2.0), 0.0);                  // slower is a negative acceleration
+  EXPECT_TRUE(std::isnan(acceleration_pct(1.0, 0.0)));
+  auto [m, s] = mean_std({1.0, 2.0, 3.0, 6.0});
+  EXPECT_DOUBLE_EQ(m, 3.0);
+  EXPECT_NEAR(s, std::sqrt(14.0 / 3.0), 1e-12);
+}
+
+TEST(ReportRecords, CellIsTheMeanOfRunMeansFromCompleteRunsOnly) {
+  FakeRun f;
+  f.blocks = {"A", "B"};
+  f.runs = 3;
+  f.partial = {2};
+  f.leak_partial_rows = true;  // even if a partial run's rows were in records.csv, they are not counted
+  fs::path dir = tmp_root() / "cells" / "cpu";
+  write_fake(dir, f, 1.0, "cpu");
+  RunFolder rf = read_run_folder(dir, "cpu", tmp_root() / "cells");
+  EXPECT_EQ(rf.status, "interrupted");
+  EXPECT_NE(rf.reason.find("1 partial"), std::string::npos) << rf.reason;
+  EXPECT_EQ(rf.complete_runs, (std::vector<int>{0, 1}));
+  Cell c = block_time_cell(rf, {"A", "B"});
+  ASSERT_TRUE(c.available);
+  EXPECT_EQ(c.n_runs, 2);
+  EXPECT_EQ(c.frames, 8);
+  EXPECT_NEAR(c.mean, expected_cell(f, {0, 1}, 1.0), 1e-6);
+  // Run means differ by 2 x 0.5 ms between runs 0 and 1: std of {m, m + 1} = 1/sqrt(2).
+  EXPECT_NEAR(c.std, 1.0 / std::sqrt(2.0), 1e-6);
+  EXPECT_EQ(c.source["records"], "cpu/records.csv");
+  EXPECT_EQ(c.source["runs"], json({0, 1}));
+  Cell inv = block_invocation_cell(rf, "B");
+  EXPECT_NEAR(inv.mean, expected_cell(f, {1}, 1.0), 1e-6);  // one invocation per frame here
+}
+
+TEST(ReportRecords, MalformedRecordsNameTheLine) {
+  try {
+    parse_records("run,frame,block,unit,start_ns,end_ns\n0,1,A,cpu0,5,x\n", "r.csv");
+    FAIL();
+  } catch (const adequa::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_records("frame,run\n", "r.csv"), adequa::InputError);
+}
+
+TEST(ReportTables, TableSixInThePapersLayoutWithRecomputedPercentages) {
+  Plan plan = source_plan();
+  const TableSpec& t6 = spec(plan, "Table VI");
+  FakeRun f;
+  f.blocks = {"source", "extract_left", "extract_right", "mapping", "loop_detection", "map_processing", "sink"};
+  fs::path root = tmp_root() / "t6";
+  write_fake(root / "cpu", f, 1.0, "cpu");
+  write_fake(root / "multicore", f, 0.5, "multicore");
+  std::map<std::string, RunFolder> folders;
+  folders.emplace("cpu", read_run_folder(root / "cpu", "cpu", root));
+  folders.emplace("multicore", read_run_folder(root / "multicore", "multicore", root));
+  folders.emplace("accel", RunFolder{});
+  folders["accel"].status = "not available";
+  folders["accel"].reason = "no accelerator mapping";
+  adequa::Profile paper = adequa::Profile::load(plan.resolve(t6.paper_profile).string());
+  BuiltTable bt = build_table(t6, folders, &paper);
+  // Rows: the paper's four blocks, then the total; columns: CPU, multi-core, CPU-accelerator, partitioner.
+  ASSERT_EQ(bt.rows.size(), 5u);
+  EXPECT_EQ(bt.rows[0].spec.label, "Extraction");
+  EXPECT_EQ(bt.rows[1].spec.label, "Mapping");
+  EXPECT_EQ(bt.rows[2].spec.label, "Loop detection");
+  EXPECT_EQ(bt.rows[3].spec.label, "Map processing");
+  EXPECT_TRUE(bt.rows[4].is_total);
+  ASSERT_EQ(bt.spec.columns.size(), 4u);
+  EXPECT_EQ(bt.spec.columns[0].label, "CPU");
+  EXPECT_EQ(bt.spec.columns[1].label, "multi-core CPU");
+  // Extraction is the sum of the left and right extractors.
+  EXPECT_NEAR(bt.rows[0].ours[0].mean, expected_cell(f, {1, 2}, 1.0), 1e-6);
+  EXPECT_NEAR(bt.rows[0].ours[1].mean, expected_cell(f, {1, 2}, 0.5), 1e-6);
+  // Our acceleration: multi-core vs CPU from the cells' means; CPU-accelerator not available with its reason.
+  ASSERT_TRUE(bt.rows[1].ours_acc[0].available);
+  EXPECT_NEAR(bt.rows[1].ours_acc[0].pct, 50.0, 1e-6);
+  EXPECT_FALSE(bt.rows[1].ours_acc[1].available);
+  EXPECT_NE(bt.column_status[2].find("not available: no accelerator mapping"), std::string::npos);
+  // The paper's values beside ours, its percentages recomputed, its printed ones kept and flagged.
+  EXPECT_DOUBLE_EQ(*bt.rows[1].paper[0], 52.79);
+  EXPECT_DOUBLE_EQ(*bt.rows[1].paper[2], 27.88);
+  EXPECT_NEAR(*bt.rows[1].paper_acc[1], (1 - 27.88 / 52.76) * 100, 1e-9);
+  EXPECT_NEAR(*bt.rows[3].paper_acc[1], 57.78, 0.005);
+  EXPECT_DOUBLE_EQ(*bt.rows[3].printed_acc[1], 58.85);
+  EXPECT_TRUE(bt.rows[3].disagrees[1]);
+  EXPECT_FALSE(bt.rows[1].disagrees[1]);
+  EXPECT_NEAR(*bt.rows[4].paper[0], 8.6 + 52.79 + 15.38 + 0.48, 1e-9);
+  std::string md = table_markdown(bt);
+  EXPECT_NE(md.find("| group | block | CPU (ours, ms) | CPU (paper, ms) | multi-core CPU (ours, ms)"), std::string::npos) << md;
+  EXPECT_NE(md.find("printed 58.85 ⚠"), std::string::npos);
+  EXPECT_NE(md.find("(n=2)"), std::string::npos);
+  std::string tex = table_latex(bt);
+  EXPECT_NE(tex.find("\\begin{tabular}"), std::string::npos);
+  EXPECT_NE(tex.find("Loop detection"), std::string::npos);
+  std::string csv = table_csv(bt);
+  EXPECT_NE(csv.find("\"multicore/records.csv\""), std::string::npos);
+}
+
+TEST(ReportTables, PaperTablesFlagTheirOwnInconsistencies) {
+  Plan plan = source_plan();
+  const TableSpec& t7 = spec(plan, "Table VII");
+  BuiltTable bt = build_paper_table(t7, adequa::Profile::load(plan.resolve(t7.paper_profile).string()));
+  bool dup = false;
+  for (const auto& n : bt.notes) dup |= n.find("\"Mapping\" and \"Loop detection\" are identical") != std::string::npos;
+  EXPECT_TRUE(dup);
+  const TableSpec& t5 = spec(plan, "Table V");
+  BuiltTable b5 = build_paper_table(t5, adequa::Profile::load(plan.resolve(t5.paper_profile).string()));
+  EXPECT_TRUE(b5.rows[4].disagrees[0]);  // FB5: 30.77 recomputed, 30.73 printed
+  EXPECT_NEAR(*b5.rows[4].paper_acc[0], 30.77, 0.005);
+  const TableSpec& t4 = spec(plan, "Table IV");
+  BuiltTable b4 = build_paper_table(t4, adequa::Profile::load(plan.resolve(t4.paper_profile).string()));
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_FALSE(b4.rows[i].disagrees[0]) << i;  // Table IV is consistent
+  EXPECT_NEAR(*b4.rows[5].paper[0], 356.5, 1e-9);  // the totals paper-tables.md derives
+  EXPECT_NEAR(*b4.rows[5].paper[1], 139.36, 1e-9);
+}
+
+TEST(ReportPlan, BadPlansNameTheKey) {
+  auto bad = [](const std::string& text, const std::string& key) {
+    try {
+      plan_from_json(json::parse(text), "plan.json", ADEQUA_SOURCE_DIR);
+      ADD_FAILURE() << "accepted " << text;
+    } catch (const adequa::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  bad(R"({"format": "adequa.graph/1", "studies": []})", "format");
+  bad(R"({"format": "adequa.reproduce-plan/1", "studies": [{"id": "a", "algorithm": "x", "modes": ["gpu"]}]})", "modes[0]");
+  bad(R"({"format": "adequa.reproduce-plan/1", "studies": [{"id": "a", "algorithm": "x"}],
+          "tables": [{"id": "T", "study": "b", "columns": [], "rows": []}]})", "no study \"b\"");
+  bad(R"({"format": "adequa.reproduce-plan/1", "studies": [{"id": "a", "algorithm": "x"}],
+          "tables": [{"id": "T", "study": "a", "columns": [{"mode": "cpu"}], "accelerations": [{"of": "accel", "vs": "cpu"}], "rows": []}]})",
+      "accelerations[0].of");
+}
+
+TEST(ReportCommand, PaperTablesAndDecisions) {
+  fs::path out = tmp_root() / "paper";
+  Result r = run_adequa("reproduce --paper --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string md = adequa::read_text_file(out / "report.md");
+  for (const char* h : {"## Table IV", "## Table V", "## Table VI", "## Table VII", "partitioner's decisions"})
+    EXPECT_NE(md.find(h), std::string::npos) << h;
+  EXPECT_NE(md.find("printed 58.85 ⚠"), std::string::npos);
+  EXPECT_NE(md.find("printed 30.73 ⚠"), std::string::npos);
+  EXPECT_TRUE(fs::exists(out / "tables" / "table-iv.tex"));
+  json s = adequa::load_json_file(out / "reproduce-paper.json");
+  EXPECT_EQ(s["partitions"].size(), 8u);  // 4 cases x 2 models
+  for (const auto& p : s["partitions"]) EXPECT_TRUE(fs::exists(out / p["mapping"].get<std::string>()));
+}
+
+// A plan that runs RatSLAM only, with tiny frame counts (and a failing study).
+fs::path tiny_plan(bool profile) {
+  json plan = json::parse(adequa::read_text_file(fs::path(ADEQUA_SOURCE_DIR) / "scenarios" / "reproduce.json"));
+  json& rs = plan["studies"][0];
+  rs["profile"] = {{"frames", 3}, {"quick_frames", 3}, {"warmup", 1}, {"enabled", profile}};
+  json broken = {{"id", "hoofr"}, {"algorithm", "hoofr"}, {"title", "HOOFR-SLAM without a dataset (must fail, reported)"}, {"modes", {"cpu", "multicore"}},
+                 {"profile", {{"enabled", false}}}};
+  plan["studies"][1] = broken;
+  fs::path p = tmp_root() / (profile ? "plan-profile.json" : "plan.json");
+  adequa::write_file_atomic(p, adequa::dump_pretty(plan));
+  return p;
+}
+
+// This machine's CPU as two units, without OpenCL, so that the tests need no calibration and
+// the CPU+accelerator mapping is "not available" with its reason.
+std::string cpu_platform() {
+  fs::path p = tmp_root() / "cpu.platform.json";
+  adequa::write_file_atomic(p, R"({"format": "adequa.platform/1", "name": "test-cpu", "units": [
+    {"id": "cpu0", "kind": "cpu", "memory": "host", "threads": 1},
+    {"id": "pool0", "kind": "cpu_pool", "memory": "host", "threads": 2}], "links": []})");
+  return p.string();
+}
+
+void check_traceable(const fs::path& out) {
+  // Every measured cell of every table names its records and runs; recomputing it from that
+  // file gives the cell's value.
+  int checked = 0;
+  for (const auto& e : fs::directory_iterator(out / "tables")) {
+    if (e.path().extension() != ".json") continue;
+    json t = adequa::load_json_file(e.path());
+    if (t.value("format", "") != "adequa.report-table/1") continue;
+    for (const auto& row : t["rows"])
+      for (const auto& c : row["cells"]) {
+        if (!c.value("available", false)) continue;
+        fs::path rec = out / c["source"]["records"].get<std::string>();
+        ASSERT_TRUE(fs::exists(rec)) << rec;
+        fs::path dir = rec.parent_path();
+        RunFolder rf = read_run_folder(dir, c["column"], out);
+        std::vector<std::string> blocks = c["source"]["blocks"].get<std::vector<std::string>>();
+        Cell again = block_time_cell(rf, blocks);
+        EXPECT_NEAR(again.mean, c["mean_ms"].get<double>(), 1e-9);
+        EXPECT_EQ(json(rf.complete_runs), c["source"]["runs"]);
+        ++checked;
+      }
+  }
+  EXPECT_GT(checked, 0);
+}
+
+TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
+  fs::path out = tmp_root() / "quick";
+  Result r = run_adequa("reproduce --quick --runs 2 --frames 6 --warmup 1 --quiet --scenario " + cpu_platform() + " --plan " + tiny_plan(true).string() +
+                        " --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  EXPECT_NE(r.out.find("report: "), std::string::npos);
+  std::string md = adequa::read_text_file(out / "report.md");
+  for (const char* h : {"## Table I", "## Table IV", "## Table V", "## Predicted (partitioner) versus measured", "## Fig. 7", "## Growth",
+                        "## CPU load", "## Power", "# Discussion"})
+    EXPECT_NE(md.find(h), std::string::npos) << h;
+  // The CPU+accelerator column says why it is empty until the algorithm has an accelerator mapping.
+  json rep = adequa::load_json_file(out / "reproduce.json");
+  const json& accel = rep["studies"]["ratslam"]["mappings"]["accel"];
+  EXPECT_EQ(accel["status"], "not available");
+  EXPECT_NE(accel["reason"].get<std::string>().find("no accelerator unit"), std::string::npos);
+  EXPECT_NE(md.find("CPU-accelerator (ours): not available"), std::string::npos);
+  EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["cpu"]["status"], "complete");
+  EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["partitioned"]["status"], "complete");
+  EXPECT_TRUE(fs::exists(out / "ratslam" / "partitioned.mapping.json"));
+  // Table I from callgrind when valgrind is here, otherwise the reason.
+  if (std::system("valgrind --version >/dev/null 2>&1") == 0) {
+    EXPECT_TRUE(fs::exists(out / "ratslam" / "profile" / "profile.json")) << md;
+    EXPECT_NE(md.find("beside the paper's Table I"), std::string::npos);
+  }
+  // The failing study is reported with its reason, never averaged.
+  const json& hf = rep["studies"]["hoofr"]["mappings"]["cpu"];
+  EXPECT_EQ(hf["status"], "failed");
+  EXPECT_NE(hf["reason"].get<std::string>().find("dataset"), std::string::npos);
+  EXPECT_NE(md.find("| cpu | failed |"), std::string::npos);
+  check_traceable(out);
+  if (std::system("python3 -c 'import matplotlib' 2>/dev/null") == 0) {
+    EXPECT_TRUE(fs::exists(out / "figures" / "fig7-ratslam.png"));
+    EXPECT_TRUE(fs::exists(out / "figures" / "growth-ratslam.png"));
+  }
+  // A run later marked partial is reported and dropped from every table.
+  fs::path cpu = out / "ratslam" / "cpu";
+  json s = adequa::load_json_file(cpu / "summary.json");
+  s["runs"][1]["status"] = "partial";
+  adequa::write_file_atomic(cpu / "summary.json", adequa::dump_pretty(s));
+  Plan plan = load_plan(tiny_plan(true), ADEQUA_SOURCE_DIR);
+  ReproduceResult again = write_report(plan, adequa::Platform::load((out / "platform.json").string()), out, json::object());
+  EXPECT_EQ(again.summary["studies"]["ratslam"]["mappings"]["cpu"]["status"], "interrupted");
+  std::string md2 = adequa::read_text_file(out / "report.md");
+  EXPECT_NE(md2.find("run 1 partial"), std::string::npos);
+  json t4 = adequa::load_json_file(out / "tables" / "table-iv.json");
+  for (const auto& row : t4["rows"])
+    for (const auto& c : row["cells"])
+      if (c["column"] == "cpu" && c.value("available", false)) {
+        EXPECT_EQ(c["n_runs"], 1);
+        EXPECT_EQ(c["source"]["runs"], json({0}));
+      }
+}
+
+TEST(ReportCommand, InterruptKeepsCompleteRunsAndResumeFinishes) {
+  fs::path out = tmp_root() / "interrupt";
+  std::string args = "reproduce --runs 4 --frames 6 --warmup 0 --quiet --no-profile --only ratslam --scenario " + cpu_platform() + " --plan " +
+                     tiny_plan(false).string() + " --out " + out.string();
+  fs::path rec = out / "ratslam" / "cpu" / "records.csv";
+  // SIGINT once the first run of the first mapping is complete, as a user's Ctrl-C would, and
+  // again every 0.2 s until it stops: run_plot (harness/util/plot.cpp) runs python through
+  // std::system(), which ignores SIGINT in the caller while the plot draws, so a single signal
+  // that lands inside RatSLAM's per-run map plot is lost.
+  Result r = run_adequa(args, " & pid=$!; for i in $(seq 1 1200); do [ -f " + rec.string() +
+                                  " ] && break; sleep 0.05; done; while kill -INT $pid 2>/dev/null; do sleep 0.2; done; wait $pid");
+  ASSERT_EQ(r.code, 130) << r.err;
+  // Nothing truncated: every JSON parses; completed runs are marked complete, at most one partial,
+  // and the mapping that was running is reported as interrupted, not complete.
+  json rep = adequa::load_json_file(out / "reproduce.json");
+  int interrupted = 0, unfinished = 0;
+  for (const char* m : {"cpu", "multicore", "partitioned"}) {
+    if (!fs::exists(out / "ratslam" / m / "summary.json")) {
+      ++unfinished;  // the signal came before this mapping started
+      continue;
+    }
+    json s = adequa::load_json_file(out / "ratslam" / m / "summary.json");
+    int complete = 0, partial = 0;
+    for (const auto& x : s["runs"]) (x["status"] == "complete" ? complete : partial) += 1;
+    EXPECT_LE(partial, 1) << m;
+    if (complete < 4) {
+      ++interrupted;
+      EXPECT_EQ(rep["studies"]["ratslam"]["mappings"][m]["status"], "interrupted") << m;
+    }
+  }
+  EXPECT_LE(interrupted, 1);  // 0 when the signal fell between two mappings
+  EXPECT_GE(interrupted + unfinished, 1);
+  std::string md = adequa::read_text_file(out / "report.md");
+  EXPECT_NE(md.find("**interrupted**"), std::string::npos);
+  Result again = run_adequa(args + " --resume");
+  ASSERT_EQ(again.code, 0) << again.err;
+  json s2 = adequa::load_json_file(out / "ratslam" / "cpu" / "summary.json");
+  EXPECT_EQ(s2["runs_complete"], 4);
+  rep = adequa::load_json_file(out / "reproduce.json");
+  EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["cpu"]["status"], "complete");
+  EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["multicore"]["status"], "complete");
+  EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["partitioned"]["status"], "complete");
+}

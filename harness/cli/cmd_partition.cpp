@@ -10,6 +10,7 @@
 #include "harness/util/fs.hpp"
 #include "harness/util/hash.hpp"
 #include "harness/util/plot.hpp"
+#include "harness/util/signal.hpp"
 #include "partitioner/solve/solver.hpp"
 
 namespace adequa::cli {
@@ -44,9 +45,20 @@ std::string pick_auto(const partition::Problem& p, const partition::Options& o) 
   return p.num_blocks() <= 12 ? "bnb" : "peft";
 }
 
+// A search stopped by SIGINT/SIGTERM still hands back its best mapping so far; it is written
+// whole (write_file_atomic) and marked "interrupted": true so that nobody takes it for the result
+// of the full search, and the command then exits 130.
+bool was_interrupted(const partition::Summary& s) {
+  return s.termination == partition::Termination::Interrupted || interrupt_requested();
+}
+
 void write_outputs(const PartitionArgs& a, const partition::Problem& p, const partition::Summary& s, const partition::Options& o,
-                   const json& inputs) {
-  if (!a.out.empty()) write_file_atomic(a.out, dump_pretty(partition::mapping_json(p, s, o, inputs)));
+                   const json& inputs, bool interrupted = false) {
+  if (!a.out.empty()) {
+    json m = partition::mapping_json(p, s, o, inputs);
+    if (interrupted) m["interrupted"] = true;
+    write_file_atomic(a.out, dump_pretty(m));
+  }
   std::string title = fmt::format("{} {} {} ({})", p.name.empty() ? "graph" : p.name, s.solver, partition::to_string(o.model),
                                   partition::to_string(o.objective));
   if (!a.trace.empty()) write_file_atomic(a.trace, dump_pretty(partition::chrome_trace(p, s.schedule, title)));
@@ -115,13 +127,22 @@ void run_partition(const PartitionArgs& a) {
     std::vector<std::pair<std::string, partition::Summary>> rows;
     std::vector<std::pair<std::string, std::string>> skipped;
     const partition::Summary* best = nullptr;
+    bool interrupted = false;
     for (const auto& name : partition::solver_names()) {
+      if (interrupt_requested()) {
+        interrupted = true;
+        break;
+      }
       o.solver = name;
       if (auto why = partition::not_applicable(name, p, o); !why.empty()) {
         skipped.push_back({name, why});
         continue;
       }
       rows.push_back({name, partition::solve(p, o)});
+      if (was_interrupted(rows.back().second)) {
+        interrupted = true;
+        break;
+      }
     }
     for (const auto& [name, s] : rows)
       if (s.feasible && (!best || s.objective_value < best->objective_value - 1e-12 || (s.optimal && !best->optimal && s.objective_value <= best->objective_value + 1e-12)))
@@ -136,10 +157,15 @@ void run_partition(const PartitionArgs& a) {
         j["rows"].push_back(m);
       }
       for (const auto& [name, why] : skipped) j["skipped"][name] = why;
+      if (interrupted) j["interrupted"] = true;
       print_json(j);
     } else {
       std::fputs(partition::comparison_table(p, rows, skipped).c_str(), stdout);
       if (best) std::fputs(("best: " + best->FullReport(p)).c_str(), stdout);
+    }
+    if (interrupted) {
+      if (best) write_outputs(a, p, *best, o, inputs, true);
+      throw Interrupted();
     }
     if (!best) throw InputError("--solver all", "no solver found a feasible mapping", "a feasible problem (check --deadline-ms)");
     write_outputs(a, p, *best, o, inputs);
@@ -148,12 +174,19 @@ void run_partition(const PartitionArgs& a) {
 
   o.solver = a.solver == "auto" ? pick_auto(p, o) : a.solver;
   partition::Summary s = partition::solve(p, o);
+  bool interrupted = was_interrupted(s);
   if (a.json_out) {
     json j = partition::mapping_json(p, s, o, inputs);
     j["time_s"] = s.time_s;
+    if (interrupted) j["interrupted"] = true;
     print_json(j);
   } else {
     std::fputs(a.verbose ? s.FullReport(p).c_str() : (s.BriefReport() + "\n").c_str(), stdout);
+  }
+  if (interrupted) {
+    // The best mapping so far, marked; none at all when the search had found none yet.
+    if (s.feasible) write_outputs(a, p, s, o, inputs, true);
+    throw Interrupted();
   }
   if (!s.feasible)
     throw InputError("--deadline-ms", fmt::format("{:.6g} ms", a.deadline_ms),

@@ -369,12 +369,15 @@ StgInstance parse_stg(const std::string& text, const std::string& where, int cor
     }
     if (nums.empty()) continue;
     if (n < 0) {
-      if (nums.size() != 1 || nums[0] < 1) throw InputError(fmt::format("{}:{}", where, lineno), "\"" + line + "\"", "the task count");
+      // Bounded so that n + 2 below cannot overflow (found by fuzz_stg: "9223372036854775807").
+      if (nums.size() != 1 || nums[0] < 1 || nums[0] > 100'000'000)
+        throw InputError(fmt::format("{}:{}", where, lineno), "\"" + line + "\"", "the task count (1 to 100000000)");
       n = nums[0];
       continue;
     }
     if ((long long)tasks.size() == n + 2) break;
-    if (nums.size() < 3 || nums[2] < 0 || (long long)nums.size() != 3 + nums[2])
+    // nums.size() - 3, not 3 + count: a count near 2^63 must not overflow (found by fuzz_stg).
+    if (nums.size() < 3 || nums[2] < 0 || nums[2] != (long long)nums.size() - 3)
       throw InputError(fmt::format("{}:{}", where, lineno), "\"" + line + "\"", "task id, cost, predecessor count, then that many predecessors");
     if (nums[0] != (long long)tasks.size())
       throw InputError(fmt::format("{}:{}", where, lineno), fmt::format("task id {}", nums[0]), fmt::format("task id {}", tasks.size()));

@@ -90,8 +90,12 @@ Summary solve_anneal(const Problem& p, const Options& o) {
   Summary s;
   s.assignment = best;
   s.nodes = done;
-  s.termination = Termination::Heuristic;
-  s.message = fmt::format("simulated annealing, {} moves from the better of HEFT/PEFT (seed {})", done, o.seed);
+  // Stopped by SIGINT/SIGTERM: the best assignment so far is still valid, but say so, so that
+  // the caller marks its output interrupted rather than passing it off as the full search.
+  bool interrupted = !movable.empty() && done < iters;
+  s.termination = interrupted ? Termination::Interrupted : Termination::Heuristic;
+  s.message = fmt::format("simulated annealing, {} moves{} from the better of HEFT/PEFT (seed {})", done,
+                          interrupted ? fmt::format(" of {} (interrupted)", iters) : "", o.seed);
   return s;
 }
 

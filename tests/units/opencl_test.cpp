@@ -26,14 +26,20 @@ bool have_device() { return !ocl::list_devices().empty(); }
 struct XferLog final : Observer {
   std::mutex mu;
   std::vector<TransferEvent> xfers;
-  std::vector<BlockEvent> blocks;
+  // The unit's kind is copied when the event arrives: the units die with the session, before
+  // the test looks at the log (keeping the Unit* was a use-after-free found by ASan and TSan).
+  struct Block {
+    std::string unit_kind;
+    std::int64_t device_ns;
+  };
+  std::vector<Block> blocks;
   void on_transfer_end(const TransferEvent& e) override {
     std::lock_guard lk(mu);
     xfers.push_back(e);
   }
   void on_block_end(const BlockEvent& e) override {
     std::lock_guard lk(mu);
-    blocks.push_back(e);
+    blocks.push_back({e.unit->kind(), std::int64_t(e.device_ns)});
   }
 };
 }  // namespace
@@ -121,7 +127,7 @@ TEST(OpenCl, EveryMappingOfASyntheticGraphGivesTheSameOutputs) {
       EXPECT_TRUE(log.xfers.empty());
     }
     for (const auto& b : log.blocks) {
-      if (b.unit->kind() == "opencl") {
+      if (b.unit_kind == "opencl") {
         EXPECT_GE(b.device_ns, 0) << "device time recorded";
       }
     }

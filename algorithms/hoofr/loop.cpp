@@ -20,10 +20,37 @@ void pose_to_array(const Eigen::Isometry3d& p, double* a) {
   }
 }
 
+namespace {
+// The two searches on this unit's CPU (a cpu_pool's threads when given).
+class CpuLoopSearches final : public LoopSearches {
+ public:
+  CpuLoopSearches(const Vocabulary* voc, const MatchOptions& o, ThreadPool* pool) : voc_(voc), o_(o), pool_(pool) {}
+  BowVector words(const std::vector<Descriptor>& d) override { return voc_->transform(d); }
+  std::vector<Match> bruteforce(const std::vector<Descriptor>& q, const std::vector<Descriptor>& t) override {
+    return match_bruteforce(q, t, o_, pool_);
+  }
+
+ private:
+  const Vocabulary* voc_;
+  const MatchOptions& o_;
+  ThreadPool* pool_;
+};
+}  // namespace
+
 std::optional<LoopCandidate> LoopDetector::verify(const KeyFrame& q, const KeyFrame& m, ThreadPool* pool) const {
+  CpuLoopSearches s(voc_, verify_.match, pool);
+  return verify(q, m, s);
+}
+
+std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, ThreadPool* pool) {
+  CpuLoopSearches s(voc_, verify_.match, pool);
+  return process(kf, s);
+}
+
+std::optional<LoopCandidate> LoopDetector::verify(const KeyFrame& q, const KeyFrame& m, LoopSearches& searches) const {
   std::vector<Descriptor> d;
   for (const MapPoint& p : m.points) d.push_back(p.descriptor);
-  const std::vector<Match> ms = match_bruteforce(d, q.features.descriptors, verify_.match, pool);
+  const std::vector<Match> ms = searches.bruteforce(d, q.features.descriptors);
   std::vector<cv::Point3f> obj;
   std::vector<cv::Point2f> img;
   for (const Match& x : ms) {
@@ -46,9 +73,9 @@ std::optional<LoopCandidate> LoopDetector::verify(const KeyFrame& q, const KeyFr
   return c;
 }
 
-std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, ThreadPool* pool) {
+std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, LoopSearches& searches) {
   ++stats_.queries;
-  const BowVector v = voc_->transform(kf.features.descriptors);
+  const BowVector v = searches.words(kf.features.descriptors);
   std::optional<LoopCandidate> out;
   int best = -1;
   double best_score = 0;
@@ -71,7 +98,7 @@ std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, ThreadPoo
     last_candidate_ = best;
     if (consistent_ >= opts_.consistency) {
       ++stats_.consistent;
-      out = verify(kf, stored_[std::size_t(best)], pool);
+      out = verify(kf, stored_[std::size_t(best)], searches);
       if (out) {
         out->score = best_score;
         ++stats_.verified;

@@ -34,14 +34,26 @@ struct LoopStats {
   int queries = 0, candidates = 0, consistent = 0, verified = 0, rejected = 0;
 };
 
+// Loop detection's two data-parallel steps: the keyframe's bag of words and the brute-force
+// verification search. The detector calls them through this interface so that another unit
+// (the opencl Loop detection block) runs them while the detection logic stays this one.
+class LoopSearches {
+ public:
+  virtual ~LoopSearches() = default;
+  virtual BowVector words(const std::vector<Descriptor>& descriptors) = 0;
+  virtual std::vector<Match> bruteforce(const std::vector<Descriptor>& query, const std::vector<Descriptor>& train) = 0;
+};
+
 class LoopDetector {
  public:
   LoopDetector(const Vocabulary* vocabulary, Camera cam, LoopOptions opts, TrackerOptions verify)
       : voc_(vocabulary), cam_(cam), opts_(opts), verify_(verify) {}
   // Adds the keyframe to the database and returns an accepted loop, if any.
   std::optional<LoopCandidate> process(const KeyFrame& kf, ThreadPool* pool = nullptr);
+  std::optional<LoopCandidate> process(const KeyFrame& kf, LoopSearches& searches);
   // Geometric verification alone (also used by tests): T_match^-1 T_query when accepted.
   std::optional<LoopCandidate> verify(const KeyFrame& query, const KeyFrame& match, ThreadPool* pool = nullptr) const;
+  std::optional<LoopCandidate> verify(const KeyFrame& query, const KeyFrame& match, LoopSearches& searches) const;
   const LoopStats& stats() const { return stats_; }
 
  private:

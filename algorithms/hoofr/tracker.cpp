@@ -74,8 +74,12 @@ PnpOutcome pnp_ransac(const Camera& cam, const std::vector<cv::Point3f>& obj, co
 
 std::vector<MapPoint> Tracker::stereo_points(const FeatureSet& left, const FeatureSet& right, const cv::Mat& li,
                                              const cv::Mat& ri, ThreadPool* pool) const {
+  return stereo_points(left, match_stereo(left, right, li, ri, cam_.fx, opts_.stereo, pool));
+}
+
+std::vector<MapPoint> Tracker::stereo_points(const FeatureSet& left, const std::vector<StereoMatch>& matches) const {
   std::vector<MapPoint> pts;
-  for (const StereoMatch& m : match_stereo(left, right, li, ri, cam_.fx, opts_.stereo, pool)) {
+  for (const StereoMatch& m : matches) {
     const Keypoint& k = left.keypoints[std::size_t(m.left)];
     MapPoint p;
     p.camera = triangulate(cam_, k.x, k.y, m.disparity);
@@ -107,13 +111,41 @@ void Tracker::add_keyframe(std::int64_t frame, double ts, const Eigen::Isometry3
   reference_tracked_ = -1;  // measured on the next tracked frame (keyframe decision, §3.5 step 4)
 }
 
+namespace {
+// The searches on this unit's CPU (a cpu_pool's threads when given).
+class CpuSearches final : public TrackerSearches {
+ public:
+  CpuSearches(const Camera& cam, const TrackerOptions& o, const FeatureSet& left, const FeatureSet* right, const cv::Mat& li,
+              const cv::Mat& ri, ThreadPool* pool)
+      : cam_(cam), o_(o), left_(left), right_(right), li_(li), ri_(ri), pool_(pool) {}
+  std::vector<StereoMatch> stereo() override { return match_stereo(left_, *right_, li_, ri_, cam_.fx, o_.stereo, pool_); }
+  std::vector<Match> grid(const std::vector<Descriptor>& qd, const std::vector<cv::Point2f>& qp) override {
+    FeatureGrid grid(left_.keypoints, left_.width, left_.height, o_.grid_cell);
+    return match_grid(qd, qp, left_, grid, o_.match, pool_);
+  }
+  std::vector<Match> bruteforce(const std::vector<Descriptor>& qd) override { return match_bruteforce(qd, left_.descriptors, o_.match, pool_); }
+
+ private:
+  const Camera& cam_;
+  const TrackerOptions& o_;
+  const FeatureSet& left_;
+  const FeatureSet* right_;
+  const cv::Mat &li_, &ri_;
+  ThreadPool* pool_;
+};
+}  // namespace
+
 FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left, const FeatureSet* right,
                            const cv::Mat& li, const cv::Mat& ri, ThreadPool* pool) {
+  CpuSearches s(cam_, opts_, left, right, li, ri, pool);
+  return track(frame, ts, left, right && right->size() > 0, s);
+}
+
+FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left, bool stereo, TrackerSearches& searches) {
   FrameResult r;
   r.frame = frame;
-  const bool stereo = right && right->size() > 0;
   std::vector<MapPoint> pts;
-  if (stereo) pts = stereo_points(left, *right, li, ri, pool);
+  if (stereo) pts = stereo_points(left, searches.stereo());
   r.stereo_points = int(pts.size());
 
   if (keyframes_.empty()) {
@@ -150,8 +182,7 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
       qd.push_back(p.descriptor);
       qp.emplace_back(float(u), float(v));
     }
-  FeatureGrid grid(left.keypoints, left.width, left.height, opts_.grid_cell);
-  std::vector<Match> matches = match_grid(qd, qp, left, grid, opts_.match, pool);
+  std::vector<Match> matches = searches.grid(qd, qp);
   auto build = [&](const std::vector<Match>& ms, const std::vector<const MapPoint*>& src, std::vector<cv::Point3f>& obj,
                    std::vector<cv::Point2f>& img) {
     obj.clear();
@@ -178,7 +209,7 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
         src.push_back(&p);
         d.push_back(p.descriptor);
       }
-      std::vector<Match> ms = match_bruteforce(d, left.descriptors, opts_.match, pool);
+      std::vector<Match> ms = searches.bruteforce(d);
       build(ms, src, obj, img);
       pnp = pnp_ransac(cam_, obj, img, opts_);
       r.matches = int(ms.size());

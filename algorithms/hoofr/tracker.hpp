@@ -73,21 +73,41 @@ struct FrameResult {
   bool new_keyframe = false;
 };
 
+// The Mapping block's three searches over one frame's features: stereo matching (§3.5 step 1),
+// the grid-restricted projection search (step 2) and brute-force relocalisation. The tracker
+// calls them through this interface so that another unit (the opencl Mapping block, whose
+// features stay on the device) runs them while the tracking logic stays this one.
+class TrackerSearches {
+ public:
+  virtual ~TrackerSearches() = default;
+  // Stereo matches between the frame's left and right features.
+  virtual std::vector<StereoMatch> stereo() = 0;
+  // Each query descriptor against the left features near its predicted position (ratio test).
+  virtual std::vector<Match> grid(const std::vector<Descriptor>& query, const std::vector<cv::Point2f>& positions) = 0;
+  // Each query descriptor against every left feature.
+  virtual std::vector<Match> bruteforce(const std::vector<Descriptor>& query) = 0;
+};
+
 class Tracker {
  public:
   Tracker(Camera cam, TrackerOptions opts) : cam_(cam), opts_(opts) {}
   // One frame. right may be empty (monocular); images are used for sub-pixel stereo refinement.
   FrameResult track(std::int64_t frame, double timestamp, const FeatureSet& left, const FeatureSet* right,
                     const cv::Mat& left_img, const cv::Mat& right_img, ThreadPool* pool = nullptr);
+  // The same with the searches done by `searches` (stereo: the frame has right features).
+  FrameResult track(std::int64_t frame, double timestamp, const FeatureSet& left, bool stereo, TrackerSearches& searches);
   // Loop correction from Map processing: new T_wc per keyframe id. Map points move with their
   // keyframe (X' = T'_wk T_wk^-1 X) and the current motion state follows the reference keyframe.
   void apply_correction(const std::map<int, Eigen::Isometry3d>& poses);
 
   const std::vector<KeyFrame>& keyframes() const { return keyframes_; }
   const Camera& camera() const { return cam_; }
+  const TrackerOptions& options() const { return opts_; }
   // Stereo points of a pair in the left camera frame (features index, point).
   std::vector<MapPoint> stereo_points(const FeatureSet& left, const FeatureSet& right, const cv::Mat& li,
                                       const cv::Mat& ri, ThreadPool* pool) const;
+  // The map points of stereo matches of the left features.
+  std::vector<MapPoint> stereo_points(const FeatureSet& left, const std::vector<StereoMatch>& matches) const;
 
  private:
   void add_keyframe(std::int64_t frame, double ts, const Eigen::Isometry3d& pose, const FeatureSet& left, std::vector<MapPoint> pts);

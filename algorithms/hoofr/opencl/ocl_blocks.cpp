@@ -2,9 +2,9 @@
 // Mapping and Loop detection are partly sequential: their data-parallel searches (stereo
 // matching, grid-restricted and brute-force Hamming matching, vocabulary words) run as kernels on
 // the inputs that already sit on the device; prediction, PnP-RANSAC, the keyframe decision, the
-// keyframe store, the database query and the consistency rule run on the host, with the same
-// code paths as the cpu blocks (OclTracker and OclLoopDetector mirror Tracker::track and
-// LoopDetector::process step for step; only the searches are swapped).
+// keyframe store, the database query and the consistency rule run on the host in Tracker and
+// LoopDetector themselves, which take their searches through an interface (TrackerSearches,
+// LoopSearches): here those are the kernels.
 #ifdef ADEQUA_HAVE_OPENCL
 #include <algorithm>
 #include <cstring>
@@ -82,171 +82,34 @@ class ExtractionBlock final : public BlockImpl {
   std::unique_ptr<OclExtractor> x_;
 };
 
-// Tracker::track with the searches on the device (see the file comment). Keep in step with
-// tracker.cpp: tests/hoofr_opencl runs both on the same sequence and requires the same poses.
-class OclTracker {
+// The Mapping block's searches on the device (stereo matching over the feature and image
+// records already there, the grid and brute-force Hamming searches against the left
+// descriptors at word 4 + 4 n of their record); the tracking logic is Tracker's own.
+class OclSearches final : public TrackerSearches {
  public:
-  OclTracker(Camera cam, TrackerOptions o, Kernels& k) : cam_(cam), opts_(o), m_(k) {}
-
   struct DeviceFrame {
     cl_mem left = nullptr, right = nullptr;  // feature records
     int nl = 0, nr = 0;
     cl_mem limg = nullptr, rimg = nullptr;   // image records (header + pixels)
     int w = 0, h = 0;
   };
-
-  std::vector<MapPoint> stereo_points(const FeatureSet& left, const DeviceFrame& d) {
-    std::vector<MapPoint> pts;
-    for (const StereoMatch& m : m_.stereo(d.left, d.nl, d.right, d.nr, d.limg, sizeof(ImageHeader), d.rimg, sizeof(ImageHeader), d.w, d.h,
-                                          cam_.fx, opts_.stereo)) {
-      const Keypoint& k = left.keypoints[std::size_t(m.left)];
-      MapPoint p;
-      p.camera = triangulate(cam_, k.x, k.y, m.disparity);
-      if (opts_.max_depth_baselines > 0 && p.camera.z() > opts_.max_depth_baselines * cam_.baseline) continue;
-      p.descriptor = left.descriptors[std::size_t(m.left)];
-      p.octave = k.octave;
-      p.feature = m.left;
-      pts.push_back(p);
-    }
-    return pts;
+  OclSearches(OclMatcher& m, const Camera& cam, const TrackerOptions& o, const FeatureSet& left, const DeviceFrame& d)
+      : m_(m), cam_(cam), o_(o), left_(left), d_(d) {}
+  std::vector<StereoMatch> stereo() override {
+    return m_.stereo(d_.left, d_.nl, d_.right, d_.nr, d_.limg, sizeof(ImageHeader), d_.rimg, sizeof(ImageHeader), d_.w, d_.h, cam_.fx, o_.stereo);
   }
-
-  FrameResult track(std::int64_t frame, double ts, const FeatureSet& left, const DeviceFrame& d, bool stereo) {
-    FrameResult r;
-    r.frame = frame;
-    std::vector<MapPoint> pts;
-    if (stereo) pts = stereo_points(left, d);
-    r.stereo_points = int(pts.size());
-    if (keyframes_.empty()) {
-      if (int(pts.size()) >= opts_.min_inliers) {
-        add_keyframe(frame, ts, Eigen::Isometry3d::Identity(), left, std::move(pts));
-        r.state = TrackState::tracking;
-        r.new_keyframe = true;
-        r.reference = 0;
-        last_ = Eigen::Isometry3d::Identity();
-        velocity_ = Eigen::Isometry3d::Identity();
-      }
-      r.pose = last_;
-      return r;
-    }
-    const Eigen::Isometry3d predicted = last_ * velocity_;
-    const Eigen::Isometry3d tcw = predicted.inverse();
-    std::vector<const MapPoint*> candidates;
-    std::vector<Descriptor> qd;
-    std::vector<cv::Point2f> qp;
-    const int first = std::max(0, int(keyframes_.size()) - opts_.local_keyframes);
-    for (int k = first; k < int(keyframes_.size()); ++k)
-      for (const MapPoint& p : keyframes_[std::size_t(k)].points) {
-        const Eigen::Vector3d c = tcw * p.world;
-        if (c.z() <= 0.1) continue;
-        const double u = cam_.fx * c.x() / c.z() + cam_.cx, v = cam_.fy * c.y() / c.z() + cam_.cy;
-        if (u < 0 || v < 0 || u >= left.width || v >= left.height) continue;
-        candidates.push_back(&p);
-        qd.push_back(p.descriptor);
-        qp.emplace_back(float(u), float(v));
-      }
-    // The left features' descriptors are on the device already, at word 4 + 4 n of the record.
-    const std::size_t desc_words = 4 + 4 * std::size_t(d.nl);
-    std::vector<Match> matches = m_.grid(qd, qp, left, d.left, desc_words, opts_.grid_cell, opts_.match);
-    auto build = [&](const std::vector<Match>& ms, const std::vector<const MapPoint*>& src, std::vector<cv::Point3f>& obj,
-                     std::vector<cv::Point2f>& img) {
-      obj.clear();
-      img.clear();
-      for (const Match& m : ms) {
-        const Eigen::Vector3d& X = src[std::size_t(m.query)]->world;
-        obj.emplace_back(float(X.x()), float(X.y()), float(X.z()));
-        const Keypoint& k = left.keypoints[std::size_t(m.train)];
-        img.emplace_back(k.x, k.y);
-      }
-    };
-    std::vector<cv::Point3f> obj;
-    std::vector<cv::Point2f> img;
-    build(matches, candidates, obj, img);
-    PnpOutcome pnp = pnp_ransac(cam_, obj, img, opts_);
-    r.matches = int(matches.size());
-    bool relocalised = false;
-    if (!pnp.ok) {
-      for (int k = int(keyframes_.size()) - 1; k >= first && !pnp.ok; --k) {
-        std::vector<const MapPoint*> src;
-        std::vector<Descriptor> dd;
-        for (const MapPoint& p : keyframes_[std::size_t(k)].points) {
-          src.push_back(&p);
-          dd.push_back(p.descriptor);
-        }
-        std::vector<Match> ms = m_.bruteforce(dd, d.left, desc_words, d.nl, opts_.match);
-        build(ms, src, obj, img);
-        pnp = pnp_ransac(cam_, obj, img, opts_);
-        r.matches = int(ms.size());
-        relocalised = pnp.ok;
-      }
-    }
-    r.inliers = pnp.inliers;
-    const KeyFrame* ref = &keyframes_.back();
-    if (pnp.ok) {
-      r.pose = pnp.pose;
-      r.state = relocalised ? TrackState::relocalised : TrackState::tracking;
-    } else {
-      r.pose = predicted;
-      r.state = TrackState::lost;
-    }
-    // The keyframe rule of tracker.cpp: the reference count is the inlier count of the first
-    // frame tracked after the newest keyframe.
-    if (pnp.ok && reference_tracked_ < 0) reference_tracked_ = pnp.inliers;
-    const bool due = frame - last_keyframe_frame_ >= opts_.keyframe_interval ||
-                     (reference_tracked_ > 0 && double(pnp.inliers) < opts_.keyframe_ratio * double(reference_tracked_));
-    if (stereo && int(pts.size()) >= opts_.min_inliers && ((pnp.ok && due) || !pnp.ok)) {
-      add_keyframe(frame, ts, r.pose, left, std::move(pts));
-      r.new_keyframe = true;
-    }
-    ref = &keyframes_.back();
-    r.reference = ref->id;
-    r.relative = ref->pose.inverse() * r.pose;
-    velocity_ = last_.inverse() * r.pose;
-    last_ = r.pose;
-    return r;
+  std::vector<Match> grid(const std::vector<Descriptor>& qd, const std::vector<cv::Point2f>& qp) override {
+    return m_.grid(qd, qp, left_, d_.left, desc_words(), o_.grid_cell, o_.match);
   }
-
-  void apply_correction(const std::map<int, Eigen::Isometry3d>& poses) {
-    if (poses.empty() || keyframes_.empty()) return;
-    const KeyFrame& newest = keyframes_.back();
-    const Eigen::Isometry3d rel = newest.pose.inverse() * last_;
-    for (KeyFrame& kf : keyframes_) {
-      auto it = poses.find(kf.id);
-      if (it == poses.end()) continue;
-      const Eigen::Isometry3d delta = it->second * kf.pose.inverse();
-      for (MapPoint& p : kf.points) p.world = delta * p.world;
-      kf.pose = it->second;
-    }
-    last_ = keyframes_.back().pose * rel;
-  }
-  const std::vector<KeyFrame>& keyframes() const { return keyframes_; }
+  std::vector<Match> bruteforce(const std::vector<Descriptor>& qd) override { return m_.bruteforce(qd, d_.left, desc_words(), d_.nl, o_.match); }
 
  private:
-  void add_keyframe(std::int64_t frame, double ts, const Eigen::Isometry3d& pose, const FeatureSet& left, std::vector<MapPoint> pts) {
-    KeyFrame kf;
-    kf.id = int(keyframes_.size());
-    kf.frame = frame;
-    kf.timestamp = ts;
-    kf.pose = pose;
-    kf.features = left;
-    for (MapPoint& p : pts) p.world = pose * p.camera;
-    kf.points = std::move(pts);
-    if (!keyframes_.empty()) {
-      kf.previous = keyframes_.back().id;
-      kf.odometry = keyframes_.back().pose.inverse() * pose;
-    }
-    keyframes_.push_back(std::move(kf));
-    last_keyframe_frame_ = frame;
-    reference_tracked_ = -1;
-  }
-
-  Camera cam_;
-  TrackerOptions opts_;
-  OclMatcher m_;
-  std::vector<KeyFrame> keyframes_;
-  Eigen::Isometry3d last_ = Eigen::Isometry3d::Identity(), velocity_ = Eigen::Isometry3d::Identity();
-  std::int64_t last_keyframe_frame_ = 0;
-  int reference_tracked_ = -1;
+  std::size_t desc_words() const { return 4 + 4 * std::size_t(d_.nl); }
+  OclMatcher& m_;
+  const Camera& cam_;
+  const TrackerOptions& o_;
+  const FeatureSet& left_;
+  const DeviceFrame& d_;
 };
 
 class MappingBlock final : public BlockImpl {
@@ -255,7 +118,8 @@ class MappingBlock final : public BlockImpl {
   void prepare(BlockContext& ctx) override {
     k_ = std::make_unique<Kernels>(ocl_unit(ctx));
     warm_up(*k_, eo_, pairs_);
-    t_ = std::make_unique<OclTracker>(cam_, o_, *k_);
+    m_ = std::make_unique<OclMatcher>(*k_);
+    t_ = std::make_unique<Tracker>(cam_, o_);
   }
   void process(BlockContext& ctx) override {
     if (ctx.has_input("correction")) {
@@ -280,7 +144,7 @@ class MappingBlock final : public BlockImpl {
     if (rfb.bytes < feature_bytes(rfh.count))
       throw InputError("right features", std::to_string(rfb.bytes) + " bytes for " + std::to_string(rfh.count) + " keypoints",
                        std::to_string(feature_bytes(rfh.count)) + " bytes");
-    OclTracker::DeviceFrame d;
+    OclSearches::DeviceFrame d;
     d.left = adequa::ocl::mem(lfb);
     d.nl = int(lf.size());
     d.right = adequa::ocl::mem(rfb);
@@ -292,7 +156,8 @@ class MappingBlock final : public BlockImpl {
     d.rimg = have_right ? adequa::ocl::mem(rib) : nullptr;
     d.w = lh.width;
     d.h = lh.height;
-    const FrameResult r = t_->track(ctx.frame(), lh.timestamp, lf, d, have_right && d.nr > 0);
+    OclSearches searches(*m_, cam_, o_, lf, d);
+    const FrameResult r = t_->track(ctx.frame(), lh.timestamp, lf, have_right && d.nr > 0, searches);
     FramePose fp;
     fp.frame = r.frame;
     fp.reference = r.reference;
@@ -319,90 +184,22 @@ class MappingBlock final : public BlockImpl {
   ExtractorOptions eo_;
   std::vector<int> pairs_;
   std::unique_ptr<Kernels> k_;
-  std::unique_ptr<OclTracker> t_;
+  std::unique_ptr<OclMatcher> m_;
+  std::unique_ptr<Tracker> t_;
 };
 
-// LoopDetector::process and verify with the vocabulary words and the verification search on the
-// device. Keep in step with loop.cpp.
-class OclLoopDetector {
+// Loop detection's searches on the device: the vocabulary words and the verification's
+// brute-force Hamming search; the detection logic is LoopDetector's own.
+class OclLoopSearches final : public LoopSearches {
  public:
-  OclLoopDetector(Kernels& k, const Vocabulary& v, const std::filesystem::path& file, Camera cam, LoopOptions lo, TrackerOptions to)
-      : voc_(k, v, file), m_(k), cam_(cam), opts_(lo), verify_(to) {}
-
-  std::optional<LoopCandidate> verify(const KeyFrame& q, const KeyFrame& m) {
-    std::vector<Descriptor> d;
-    for (const MapPoint& p : m.points) d.push_back(p.descriptor);
-    const std::vector<Match> ms = m_.bruteforce(d, q.features.descriptors, verify_.match);
-    std::vector<cv::Point3f> obj;
-    std::vector<cv::Point2f> img;
-    for (const Match& x : ms) {
-      const Eigen::Vector3d& X = m.points[std::size_t(x.query)].camera;
-      obj.emplace_back(float(X.x()), float(X.y()), float(X.z()));
-      const Keypoint& k = q.features.keypoints[std::size_t(x.train)];
-      img.emplace_back(k.x, k.y);
-    }
-    TrackerOptions o = verify_;
-    o.min_inliers = opts_.min_inliers;
-    const PnpOutcome r = pnp_ransac(cam_, obj, img, o);
-    if (!r.ok) return std::nullopt;
-    LoopCandidate c;
-    c.query = q.id;
-    c.match = m.id;
-    c.inliers = r.inliers;
-    c.matches = int(ms.size());
-    pose_to_array(r.pose, c.z);
-    return c;
-  }
-
-  std::optional<LoopCandidate> process(const KeyFrame& kf) {
-    const BowVector v = voc_.transform(kf.features.descriptors);
-    std::optional<LoopCandidate> out;
-    int best = -1;
-    double best_score = 0;
-    if (!stored_.empty() && cooldown_ == 0) {
-      const double prev = bow_score(v, *db_.get(stored_.back().id));
-      for (const auto& [id, s] : db_.query(v)) {
-        const KeyFrame& c = stored_[std::size_t(id)];
-        if (kf.timestamp - c.timestamp < opts_.exclude_seconds) continue;
-        if (s < opts_.min_score || (prev > 0 && s / prev < opts_.min_normalised)) continue;
-        if (s > best_score) {
-          best_score = s;
-          best = id;
-        }
-      }
-    }
-    if (cooldown_ > 0) --cooldown_;
-    if (best >= 0) {
-      consistent_ = (last_candidate_ >= 0 && std::abs(best - last_candidate_) <= opts_.group) ? consistent_ + 1 : 1;
-      last_candidate_ = best;
-      if (consistent_ >= opts_.consistency) {
-        out = verify(kf, stored_[std::size_t(best)]);
-        if (out) {
-          out->score = best_score;
-          consistent_ = 0;
-          last_candidate_ = -1;
-          cooldown_ = opts_.cooldown;
-        }
-      }
-    } else {
-      consistent_ = 0;
-      last_candidate_ = -1;
-    }
-    db_.add(kf.id, v);
-    if (int(stored_.size()) != kf.id) stored_.resize(std::size_t(kf.id));
-    stored_.push_back(kf);
-    return out;
-  }
+  OclLoopSearches(Kernels& k, const Vocabulary& v, const std::filesystem::path& file, const MatchOptions& o) : voc_(k, v, file), m_(k), o_(o) {}
+  BowVector words(const std::vector<Descriptor>& d) override { return voc_.transform(d); }
+  std::vector<Match> bruteforce(const std::vector<Descriptor>& q, const std::vector<Descriptor>& t) override { return m_.bruteforce(q, t, o_); }
 
  private:
   OclVocabulary voc_;
   OclMatcher m_;
-  Camera cam_;
-  LoopOptions opts_;
-  TrackerOptions verify_;
-  BowDatabase db_;
-  std::vector<KeyFrame> stored_;
-  int last_candidate_ = -1, consistent_ = 0, cooldown_ = 0;
+  MatchOptions o_;
 };
 
 class LoopBlock final : public BlockImpl {
@@ -411,13 +208,15 @@ class LoopBlock final : public BlockImpl {
   void prepare(BlockContext& ctx) override {
     k_ = std::make_unique<Kernels>(ocl_unit(ctx));
     warm_up(*k_, options_.extraction, c_.pairs);
-    if (c_.vocabulary)
-      det_ = std::make_unique<OclLoopDetector>(*k_, *c_.vocabulary, c_.vocabulary_file, c_.camera, options_.loop, options_.tracking);
+    if (c_.vocabulary) {
+      searches_ = std::make_unique<OclLoopSearches>(*k_, *c_.vocabulary, c_.vocabulary_file, options_.tracking.match);
+      det_ = std::make_unique<LoopDetector>(c_.vocabulary.get(), c_.camera, options_.loop, options_.tracking);
+    }
   }
   void process(BlockContext& ctx) override {
     const auto kb = read_input(*k_, ctx.input("keyframe"));
     std::optional<LoopCandidate> c;
-    if (!kb.empty() && det_) c = det_->process(unpack_keyframe(kb));
+    if (!kb.empty() && det_) c = det_->process(unpack_keyframe(kb), *searches_);
     if (c)
       write_output(*k_, ctx, "loop", &*c, sizeof *c);
     else
@@ -429,7 +228,8 @@ class LoopBlock final : public BlockImpl {
   OclConfig c_;
   HoofrOptions options_;
   std::unique_ptr<Kernels> k_;
-  std::unique_ptr<OclLoopDetector> det_;
+  std::unique_ptr<OclLoopSearches> searches_;
+  std::unique_ptr<LoopDetector> det_;
 };
 
 }  // namespace

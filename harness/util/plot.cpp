@@ -1,7 +1,12 @@
 #include "harness/util/plot.hpp"
 
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <vector>
 
 #include "harness/util/fs.hpp"
 
@@ -13,13 +18,20 @@ fs::path source_dir() {
   return ADEQUA_SOURCE_DIR;
 }
 
-static std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) {
-    if (c == '\'') out += "'\\''";
-    else out += c;
-  }
-  return out + "'";
+extern "C" char** environ;
+
+// Runs argv[0] (looked up on the PATH) and waits. Not std::system: it ignores SIGINT and SIGQUIT
+// in the caller while the child runs, so a Ctrl-C during a plot was lost to the harness.
+static int spawn_and_wait(const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawnp(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) return -1;  // interrupted by our own handler: keep waiting for the child
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 bool run_plot(const std::string& script, const json& data, const fs::path& png) {
@@ -40,8 +52,7 @@ bool run_plot(const std::string& script, const json& data, const fs::path& png) 
     python = e;
   else if (fs::exists("/usr/bin/python3"))
     python = "/usr/bin/python3";
-  std::string cmd = shell_quote(python) + " " + shell_quote(py.string()) + " " + shell_quote(data_path.string()) + " " + shell_quote(tmp.string());
-  int rc = std::system(cmd.c_str());
+  int rc = spawn_and_wait({python, py.string(), data_path.string(), tmp.string()});
   std::error_code ec;
   fs::remove(data_path, ec);
   if (rc != 0 || !fs::exists(tmp)) {

@@ -2,16 +2,20 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <stdexcept>
+#include <thread>
 
 #include "harness/util/error.hpp"
+#include "harness/util/signal.hpp"
 
 #include <string>
 
@@ -124,9 +128,21 @@ CallgrindRunResult run_under_callgrind(const CallgrindLaunch& l) {
   int rc = ::posix_spawn(&pid, l.valgrind.c_str(), &fa, nullptr, argv.data(), environ);
   ::posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw InputError(l.valgrind, std::string("a program that cannot be started (") + std::strerror(rc) + ")", "an executable valgrind");
+  // Poll rather than block, so that an interrupt sent to us alone (SIGTERM from a job manager,
+  // SIGINT to our pid) is forwarded to the run under valgrind, which then stops between frames
+  // and keeps what it completed.
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+  bool forwarded = false;
+  while (true) {
+    const pid_t w = ::waitpid(pid, &status, WNOHANG);
+    if (w == pid) break;
+    if (w < 0 && errno != EINTR) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+    if (interrupt_requested() && !forwarded) {
+      ::kill(pid, SIGINT);
+      forwarded = true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
   return r;
 }

@@ -83,42 +83,6 @@ void write_status(const fs::path& out, const std::string& status, const json& re
   write_file_atomic(out / "status.json", dump_pretty(j));
 }
 
-// Like run_under_callgrind (harness/exec/callgrind_toggle.hpp), but it polls for an interrupt
-// and forwards it to the child as SIGINT, so a SIGTERM sent to us alone still stops the profiled
-// run between frames instead of leaving it running.
-CallgrindRunResult spawn_and_wait(const CallgrindLaunch& l) {
-  CallgrindRunResult r;
-  r.argv = {l.valgrind, "--tool=callgrind", "--cache-sim=yes", "--collect-atstart=no", "--combine-dumps=yes",
-            "--callgrind-out-file=" + l.out_file.string()};
-  if (!l.log_file.empty()) r.argv.push_back("--log-file=" + l.log_file.string());
-  r.argv.insert(r.argv.end(), l.options.begin(), l.options.end());
-  r.argv.insert(r.argv.end(), l.program.begin(), l.program.end());
-  std::vector<char*> argv;
-  for (auto& a : r.argv) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  posix_spawn_file_actions_t fa;
-  ::posix_spawn_file_actions_init(&fa);
-  if (!l.stdout_file.empty()) ::posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, l.stdout_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  int rc = ::posix_spawn(&pid, l.valgrind.c_str(), &fa, nullptr, argv.data(), environ);
-  ::posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw InputError(l.valgrind, std::string("a program that cannot be started (") + std::strerror(rc) + ")", "an executable valgrind");
-  int status = 0;
-  bool forwarded = false;
-  while (true) {
-    pid_t w = ::waitpid(pid, &status, WNOHANG);
-    if (w == pid) break;
-    if (w < 0 && errno != EINTR) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
-    if (interrupt_requested() && !forwarded) {
-      ::kill(pid, SIGINT);
-      forwarded = true;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
-  return r;
-}
-
 json request_json(const ProfileRequest& a) {
   return {{"algorithm", a.algorithm}, {"graph", a.graph},   {"preset", a.preset}, {"dataset", a.dataset}, {"compat", a.compat},
           {"extractor", a.extractor}, {"platform", a.platform}, {"mode", a.mode}, {"frames", a.frames}, {"warmup", a.warmup},
@@ -182,7 +146,7 @@ ProfileResult profile_under_callgrind(const ProfileRequest& a) {
 
   std::fprintf(stderr, "adequa profile: running %s for %lld frames under callgrind (about 50x slower than native); valgrind log: %s\n",
                a.name().c_str(), (long long)a.frames, l.log_file.c_str());
-  CallgrindRunResult r = spawn_and_wait(l);
+  CallgrindRunResult r = run_under_callgrind(l);
   if (r.exit_code != 0) {
     std::vector<fs::path> left = cg::profile_files(partial);
     if (r.exit_code == 130 || interrupt_requested()) {

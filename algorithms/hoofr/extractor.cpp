@@ -130,6 +130,24 @@ struct ByScore {
 };
 }  // namespace
 
+void keep_best_per_cell(std::vector<Corner>& c, int width, int height, const ExtractorOptions& o) {
+  std::sort(c.begin(), c.end(), ByScore{});
+  const int e = o.edge_threshold;
+  const double cw = double(width - 2 * e) / o.grid_x, ch = double(height - 2 * e) / o.grid_y;
+  std::vector<int> count(std::size_t(o.grid_x * o.grid_y), 0);
+  std::vector<Corner> kept;
+  for (const Corner& k : c) {
+    const int cx = std::clamp(int((k.x - e) / cw), 0, o.grid_x - 1);
+    const int cy = std::clamp(int((k.y - e) / ch), 0, o.grid_y - 1);
+    int& n = count[std::size_t(cy * o.grid_x + cx)];
+    if (n < o.per_cell) {
+      ++n;
+      kept.push_back(k);
+    }
+  }
+  c = std::move(kept);
+}
+
 std::vector<Corner> HoofrExtractor::detect_level(const cv::Mat& level, int l, int budget) const {
   std::vector<cv::KeyPoint> fast;
   const int e = opts_.edge_threshold;
@@ -171,20 +189,7 @@ std::vector<Corner> HoofrExtractor::detect_level(const cv::Mat& level, int l, in
     // Bucketing (hoofr.md §2.8): best per_cell by R in each cell of the grid over the level
     // minus its border; no per-level budget.
     rescore(c);
-    std::sort(c.begin(), c.end(), ByScore{});
-    const double cw = double(level.cols - 2 * e) / opts_.grid_x, ch = double(level.rows - 2 * e) / opts_.grid_y;
-    std::vector<int> count(std::size_t(opts_.grid_x * opts_.grid_y), 0);
-    std::vector<Corner> kept;
-    for (const Corner& k : c) {
-      const int cx = std::clamp(int((k.x - e) / cw), 0, opts_.grid_x - 1);
-      const int cy = std::clamp(int((k.y - e) / ch), 0, opts_.grid_y - 1);
-      int& n = count[std::size_t(cy * opts_.grid_x + cx)];
-      if (n < opts_.per_cell) {
-        ++n;
-        kept.push_back(k);
-      }
-    }
-    c = std::move(kept);
+    keep_best_per_cell(c, level.cols, level.rows, opts_);
   }
   // Level-0 coordinates (hoofr.md §2.3 step 7).
   const float sc = float(std::pow(opts_.scale_factor, l));

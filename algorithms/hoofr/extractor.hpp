@@ -52,6 +52,11 @@ struct Corner {
   int octave;
 };
 
+// Bucketing (hoofr.md §2.8) on one level of width x height: sorts by score (then y, x) and keeps
+// the best per_cell corners of each cell of the grid over the level minus its edge border.
+// Shared by the cpu and opencl extractors.
+void keep_best_per_cell(std::vector<Corner>& c, int width, int height, const ExtractorOptions& o);
+
 class HoofrExtractor {
  public:
   // pairs: the 256 pair indices (pair_table.hpp).

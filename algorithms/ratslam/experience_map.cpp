@@ -129,25 +129,30 @@ AccumulatorReset ExperienceMap::apply(const ActionResult& a, const Accumulated& 
   return {};
 }
 
-void ExperienceMap::relax() {
+// One Gauss–Seidel pass over every link, in creation order (§4.3); relax() and
+// relax_while_moving() run the same passes, so the same number of passes gives the same bits.
+void ExperienceMap::relax_pass() {
   const double c = p_.correction;
-  for (int loop = 0; loop < p_.loops; ++loop)
-    for (std::size_t i = 0; i < ex_.size(); ++i)
-      for (std::uint32_t li : out_[i]) {
-        const Link& l = links_[li];
-        Experience& from = ex_[l.from];
-        Experience& to = ex_[l.to];
-        const double px = from.x + l.d * std::cos(from.th + l.h);
-        const double py = from.y + l.d * std::sin(from.th + l.h);
-        const double ex = to.x - px, ey = to.y - py;
-        from.x += c * ex;
-        from.y += c * ey;
-        to.x -= c * ex;
-        to.y -= c * ey;
-        const double dth = wrap_pi(to.th - (from.th + l.f));
-        from.th = wrap_pi(from.th + c * dth);
-        to.th = wrap_pi(to.th - c * dth);
-      }
+  for (std::size_t i = 0; i < ex_.size(); ++i)
+    for (std::uint32_t li : out_[i]) {
+      const Link& l = links_[li];
+      Experience& from = ex_[l.from];
+      Experience& to = ex_[l.to];
+      const double px = from.x + l.d * std::cos(from.th + l.h);
+      const double py = from.y + l.d * std::sin(from.th + l.h);
+      const double ex = to.x - px, ey = to.y - py;
+      from.x += c * ex;
+      from.y += c * ey;
+      to.x -= c * ex;
+      to.y -= c * ey;
+      const double dth = wrap_pi(to.th - (from.th + l.f));
+      from.th = wrap_pi(from.th + c * dth);
+      to.th = wrap_pi(to.th - c * dth);
+    }
+}
+
+void ExperienceMap::relax() {
+  for (int loop = 0; loop < p_.loops; ++loop) relax_pass();
 }
 
 int ExperienceMap::relax_while_moving(double tolerance) {
@@ -182,24 +187,7 @@ int ExperienceMap::relax_while_moving(double tolerance) {
       before_[3 * i + 1] = ex_[i].y;
       before_[3 * i + 2] = ex_[i].th;
     }
-    // The update of relax(), operation for operation, so the same number of passes gives the
-    // same bits.
-    for (std::size_t i = 0; i < ex_.size(); ++i)
-      for (std::uint32_t li : out_[i]) {
-        const Link& l = links_[li];
-        Experience& from = ex_[l.from];
-        Experience& to = ex_[l.to];
-        const double px = from.x + l.d * std::cos(from.th + l.h);
-        const double py = from.y + l.d * std::sin(from.th + l.h);
-        const double ex = to.x - px, ey = to.y - py;
-        from.x += c * ex;
-        from.y += c * ey;
-        to.x -= c * ex;
-        to.y -= c * ey;
-        const double dth = wrap_pi(to.th - (from.th + l.f));
-        from.th = wrap_pi(from.th + c * dth);
-        to.th = wrap_pi(to.th - c * dth);
-      }
+    relax_pass();
     double moved = 0;
     for (std::size_t i = 0; i < ex_.size(); ++i)
       moved = std::max({moved, std::fabs(ex_[i].x - before_[3 * i]), std::fabs(ex_[i].y - before_[3 * i + 1]),

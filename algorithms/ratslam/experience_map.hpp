@@ -64,6 +64,7 @@ class ExperienceMap {
   AccumulatorReset apply(const ActionResult& a, const Accumulated& acc, std::int64_t frame);
   // §4.3: exp_loops Gauss–Seidel passes over the links in creation order per experience.
   void relax();
+  void relax_pass();  // one pass of relax()
   // The default behaviour's relaxation (run on every frame, §8.21 fixed): the same passes, at
   // most exp_loops of them, but only while the map still moves — it stops after a pass at whose
   // end no node coordinate has moved by more than kRelaxTolerance (metres or radians) from where

@@ -236,21 +236,7 @@ std::size_t OclExtractor::extract(cl_mem image, std::size_t offset, int w, int h
       std::partial_sort(c.begin(), c.begin() + std::ptrdiff_t(second), c.end(), ByScore{});
       c.resize(second);
     } else {
-      std::sort(c.begin(), c.end(), ByScore{});
-      const int e = opts_.edge_threshold;
-      const double cw = double(s.width - 2 * e) / opts_.grid_x, ch = double(s.height - 2 * e) / opts_.grid_y;
-      std::vector<int> cnt(std::size_t(opts_.grid_x * opts_.grid_y), 0);
-      std::vector<Corner> kept;
-      for (const Corner& k : c) {
-        const int cx = std::clamp(int((k.x - e) / cw), 0, opts_.grid_x - 1);
-        const int cy = std::clamp(int((k.y - e) / ch), 0, opts_.grid_y - 1);
-        int& n = cnt[std::size_t(cy * opts_.grid_x + cx)];
-        if (n < opts_.per_cell) {
-          ++n;
-          kept.push_back(k);
-        }
-      }
-      c = std::move(kept);
+      keep_best_per_cell(c, s.width, s.height, opts_);
     }
     const float sc = float(std::pow(opts_.scale_factor, l));
     for (Corner& k : c) {

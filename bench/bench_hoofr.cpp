@@ -180,6 +180,7 @@ BENCHMARK(BM_StereoFrame_CpuPool)->Unit(benchmark::kMillisecond)->Iterations(2);
 struct BlockTimes {
   std::map<std::string, double> ms;
   std::map<std::string, std::int64_t> calls;
+  std::map<std::string, double> wall_ms;  // host clock, pool workers' share included
 };
 class TimedBlock final : public adequa::BlockImpl {
  public:
@@ -187,8 +188,10 @@ class TimedBlock final : public adequa::BlockImpl {
   void prepare(adequa::BlockContext& c) override { b_->prepare(c); }
   void process(adequa::BlockContext& c) override {
     const double t0 = thread_cpu_ms();
+    const auto w0 = std::chrono::steady_clock::now();
     b_->process(c);
     t_->ms[id_] += thread_cpu_ms() - t0;
+    t_->wall_ms[id_] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count();
     ++t_->calls[id_];
   }
 
@@ -215,10 +218,15 @@ class TimedAlgorithm final : public adequa::Algorithm {
 // Issue 5's accuracy run and the 33 ms frame budget on it: a rendered 1000-frame, two-lap stereo
 // street at 1241x376 (`adequa dataset synth --kind stereo --frames 1000 --laps 2 --seed 3`;
 // rendered into a temporary folder, or taken from $ADEQUA_HOOFR_LOOP_DATASET when set), run once
-// through the graph on one thread. Counters: KITTI t_err (%) and r_err (deg/100 m), ATE (% of
-// path), loop closures with precision and recall against the renderer's revisits, the keyframe
-// ratio, and the CPU time per frame of every block (amortised over all frames) and in total.
+// through the graph: Arg 0 on one thread (`cpu`), Arg 1 `cpu_pool` on 2 threads (left and right
+// extraction side by side, the blocks' data-parallel loops over the pool). Counters: KITTI t_err
+// (%) and r_err (deg/100 m), ATE (% of path), loop closures with precision and recall against the
+// renderer's revisits, the keyframe ratio, the CPU time per frame of every block (amortised over
+// all frames; on 2 threads a block's CPU time on its own thread) and in total, and the wall time
+// per frame of the whole graph (ms_frame_wall, PNG decoding included) and of the algorithm's
+// blocks alone (ms_frame_wall_blocks: the 33 ms budget's frame).
 void BM_RenderedLoopSequence(benchmark::State& st) {
+  const bool pool = st.range(0) != 0;
   cv::setNumThreads(1);
   std::filesystem::path dir;
   bool temporary = false;
@@ -241,7 +249,9 @@ void BM_RenderedLoopSequence(benchmark::State& st) {
     HoofrSlam alg(HoofrOptions{}, ds);
     BlockTimes times;
     TimedAlgorithm timed(alg, &times);
-    run_graph_inline(timed, DriverOptions{});
+    const auto w0 = std::chrono::steady_clock::now();
+    run_graph_inline(timed, pool ? DriverOptions{.kind = "cpu_pool", .threads = 2} : DriverOptions{});
+    const double wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count();
     const auto& frames = alg.log().frames;
     const double n = double(frames.size());
     std::vector<Eigen::Isometry3d> gt;
@@ -274,10 +284,16 @@ void BM_RenderedLoopSequence(benchmark::State& st) {
       if (id != "source" && id != "sink") total += ms;
     }
     st.counters["ms_frame_blocks"] = total / n;  // extraction x2 + mapping + loop + map processing
+    st.counters["ms_frame_wall"] = wall_ms / n;
+    // The budget's frame: both extractions, mapping, loop detection and map processing, wall
+    // clock (on cpu_pool the blocks' data-parallel loops run on both cores), without the
+    // dataset's PNG decoding (Source) and the output collection (Sink).
+    st.counters["ms_frame_wall_blocks"] = (wall_ms - times.wall_ms["source"] - times.wall_ms["sink"]) / n;
   }
+  st.SetLabel(pool ? "cpu_pool(2)" : "cpu");
   if (temporary) std::filesystem::remove_all(dir);
 }
-BENCHMARK(BM_RenderedLoopSequence)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_RenderedLoopSequence)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1);
 }  // namespace
 
 BENCHMARK_MAIN();

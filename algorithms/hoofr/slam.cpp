@@ -265,6 +265,13 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
     throw InputError((std::filesystem::path(dataset_->path()) / "calib.txt").string(), calib ? "a calibration without a stereo baseline" : "no calibration",
                      "P0 and P1 projection matrices of a rectified stereo pair");
   cam_ = Camera{calib->fx, calib->fy, calib->cx, calib->cy, calib->baseline};
+  // P1 with its own principal point: the disparity window moves with the disparity at infinity
+  // (min_disparity and max_disparity are depth limits, so they are relative to it).
+  cam_.d_inf = calib->P0(0, 2) - calib->P1(0, 2);
+  if (cam_.d_inf != 0) {
+    opts_.tracking.stereo.min_disparity += cam_.d_inf;
+    if (opts_.tracking.stereo.max_disparity > 0) opts_.tracking.stereo.max_disparity += cam_.d_inf;
+  }
   pairs_ = opts_.pairs.empty() ? default_pairs() : load_pairs(opts_.pairs);
   if (opts_.vocabulary != "none")
     vocabulary_ = std::make_shared<Vocabulary>(Vocabulary::load(opts_.vocabulary.empty() ? default_vocabulary_path() : std::filesystem::path(opts_.vocabulary)));

@@ -9,7 +9,7 @@
 namespace adequa::hoofr {
 
 Eigen::Vector3d triangulate(const Camera& cam, double x, double y, double d) {
-  const double z = cam.bf() / d;
+  const double z = cam.bf() / (d - cam.d_inf);
   return {(x - cam.cx) * z / cam.fx, (y - cam.cy) * z / cam.fy, z};
 }
 
@@ -82,6 +82,7 @@ std::vector<MapPoint> Tracker::stereo_points(const FeatureSet& left, const std::
   for (const StereoMatch& m : matches) {
     const Keypoint& k = left.keypoints[std::size_t(m.left)];
     MapPoint p;
+    if (!(double(m.disparity) - cam_.d_inf > 0)) continue;  // at or beyond infinity
     p.camera = triangulate(cam_, k.x, k.y, m.disparity);
     if (opts_.max_depth_baselines > 0 && p.camera.z() > opts_.max_depth_baselines * cam_.baseline) continue;
     p.descriptor = left.descriptors[std::size_t(m.left)];

@@ -22,10 +22,14 @@ namespace adequa::hoofr {
 
 struct Camera {
   double fx = 0, fy = 0, cx = 0, cy = 0, baseline = 0;
+  // Disparity of a point at infinity: cx of P0 minus cx of P1. Rectified pairs whose principal
+  // points differ (P1 with its own cx) see every point shifted by it; 0 for KITTI odometry.
+  double d_inf = 0;
   double bf() const { return fx * baseline; }
 };
 
-// 3-D point from a stereo match (hoofr.md §3.5 step 1): z = bf/d, X = (x - cx) z/fx, Y = (y - cy) z/fy.
+// 3-D point from a stereo match (hoofr.md §3.5 step 1): z = bf/(d - d_inf), X = (x - cx) z/fx,
+// Y = (y - cy) z/fy.
 Eigen::Vector3d triangulate(const Camera& cam, double x, double y, double disparity);
 
 struct MapPoint {

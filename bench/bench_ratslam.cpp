@@ -1,7 +1,8 @@
 // RatSLAM per-block costs (issue 4): template comparison against the number of learnt templates
 // (100, 1000, 5000, 20000; cpu and cpu_pool), per-block frame time FB1–FB5 against the map size,
 // the pose-cell step per frame, and a whole frame at 5000 templates. Targets: ≤ 0.5 µs per
-// template, pose cells ≤ 0.2 ms per frame, the whole frame ≥ 5× faster than the reference style.
+// template, pose cells ≤ 0.2 ms per frame, the whole frame ≥ 5× faster than the issue's reference
+// figures (BM_WholeFrame's counters; the same-run ratio to BM_RefWholeFrame is reported too).
 // Templates are patch-normalised views of random smooth images (New College preset: 60×10,
 // panoramic, 12 shifts); the query is a perturbed copy of the middle template, so half the store
 // is searched before a good bound exists.
@@ -169,6 +170,32 @@ void BM_FB5_Relax(benchmark::State& st) {
                                                            benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_FB5_Relax)->Arg(100)->Arg(1000)->Arg(5000)->Arg(20000)->Unit(benchmark::kMicrosecond);
+
+// FB5 in the default behaviour, per loop-closure frame: the direct fixed-point solve
+// (ExperienceMap::settle → relax_to_fixed_point) after one closure that does not fit (0.5 m off),
+// on the settled map of n experiences + n links. Frames without a closure cost a check of the new
+// links only.
+void BM_FB5_Direct(benchmark::State& st) {
+  const std::size_t n = std::size_t(st.range(0));
+  ExperienceMap base = make_map(n, nc());
+  base.settle();
+  const Experience& a = base.experiences()[n / 4];
+  const Experience& b = base.experiences()[3 * n / 4];
+  const double dx = b.x - a.x + 0.5, dy = b.y - a.y;
+  const Link closure{std::uint32_t(n / 4), std::uint32_t(3 * n / 4), std::hypot(dx, dy), std::atan2(dy, dx) - a.th, b.th - a.th + 0.02, 1};
+  std::uint64_t solves = 0;
+  for (auto _ : st) {
+    st.PauseTiming();
+    ExperienceMap m = base;
+    m.add_link(closure);
+    st.ResumeTiming();
+    solves += std::uint64_t(m.settle());
+    benchmark::DoNotOptimize(m.experiences().data());
+  }
+  st.counters["solves_per_iteration"] = double(solves) / double(st.iterations());
+  st.counters["ns_per_exp_link"] = benchmark::Counter(double(2 * n + 1) * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_FB5_Direct)->Arg(100)->Arg(1000)->Arg(5000)->Arg(20000)->Unit(benchmark::kMicrosecond);
 
 // FB4 per frame: odometry integration, and the Dijkstra plan that runs once per goal.
 void BM_FB4_Integrate(benchmark::State& st) {
@@ -412,10 +439,19 @@ BENCHMARK(BM_RefPoseCellStep)->Unit(benchmark::kMicrosecond);
 // ---------------------------------------------------------------------------------------------
 // A whole frame at 5000 templates (FB1 preprocess + compare, FB2, FB3, FB4, FB5) over 400 frames
 // of a scripted action stream like the measured run's (ratslam.md §7.1: an action on 27% of the
-// frames; one in 16 actions a CREATE_EDGE back to an earlier experience with a 0.3 m, 0.02 rad
-// odometry mismatch, the rest CREATE_NODE), on a map of 5000 experiences and 5000 links.
-// Ours: the default behaviour (relaxation on every frame while the map moves); reference style:
-// exp_loops passes on every action frame. Both maps start from the same relaxed state.
+// frames; one in 16 actions a CREATE_EDGE to a random experience of the map's first half with the
+// motion (0.3 m, 0.3 m, 0.02 rad) — so it disagrees with the map by up to tens of metres and up
+// to π in heading, a stress case — the rest CREATE_NODE), on a map of 5000 experiences and 5000
+// links. This seed gives 3 loop closures in the 400 frames.
+// Ours: the default behaviour (every frame: ExperienceMap::settle, the direct fixed-point solve
+// when a new link does not fit); reference style: exp_loops passes on every action frame. Both
+// maps start from the same relaxed state.
+// The issue's target is against the reference's published costs (ratslam.md §7.1, issue 4), summed
+// over this script frame by frame: FB1 0.20 ms + 2.65 µs × 5000 templates = 13.45 ms, pose cells
+// 0.9 ms, and on action frames the map 1.3 µs × (experiences + links) after the action (10 000
+// at the start): the counter issue_reference_ms (17.93 ms per frame for this script), the target
+// (÷ 5) target_ms (3.59 ms), and speedup_vs_issue_reference = issue figure / our measured CPU time
+// per frame (≥ 5 is the target).
 struct FrameScript {
   std::vector<ActionResult> actions;
   std::vector<Accumulated> motion;
@@ -452,8 +488,7 @@ const FrameScript& frame_script(std::size_t frames, std::size_t map_size) {
 const ExperienceMap& settled_map(std::size_t n) {
   static ExperienceMap m = [&] {
     ExperienceMap x = make_map(n, nc());
-    for (int i = 0; i < 200 && x.relax_while_moving() > 0; ++i) {
-    }
+    x.settle();  // the default behaviour's relaxation: its fixed point
     return x;
   }();
   return m;
@@ -475,7 +510,8 @@ void BM_WholeFrame(benchmark::State& st) {
   ExperienceMap map = settled_map(kFrameTemplates);
   const FrameScript& script = frame_script(kScriptFrames, kFrameTemplates);
   std::size_t f = 0;
-  long passes = 0;
+  long solves = 0;
+  double issue_ms = 0;  // the issue's reference figures summed over the frames run
   for (auto _ : st) {
     s.lv.preprocess(img.data(), 600, 150, 600, view.data());
     TemplateMatch m = s.lv.compare(s.query.data(), s.query_mean, par ? &pool() : nullptr);
@@ -484,26 +520,39 @@ void BM_WholeFrame(benchmark::State& st) {
     net.step(0.2, 0.05, par ? &pool() : nullptr);
     acc.integrate(2.0, 0.1, 0.1);
     map.apply(script.actions[f], script.motion[f], std::int64_t(f));
-    passes += map.relax_while_moving();
+    solves += map.settle();
+    issue_ms += 0.20 + 2.65e-3 * double(kFrameTemplates) + 0.9;
+    if (script.actions[f].action != Action::None) issue_ms += 1.3e-3 * double(map.experiences().size() + map.links().size());
     benchmark::DoNotOptimize(net.centre());
     f = (f + 1) % script.actions.size();
   }
-  st.counters["relax_passes_per_frame"] = double(passes) / double(st.iterations());
+  const double frames = double(st.iterations());
+  st.counters["direct_solves_per_frame"] = double(solves) / frames;
+  st.counters["fallback_passes"] = double(map.relax_stats().fallback_passes);
+  st.counters["loop_closures"] = double(map.loop_closures() - settled_map(kFrameTemplates).loop_closures());
+  st.counters["issue_reference_ms"] = issue_ms / frames;
+  st.counters["target_ms"] = issue_ms / frames / 5;
+  // (issue figure per frame) × frames / measured seconds: the speed-up over the issue's figures.
+  st.counters["speedup_vs_issue_reference"] = benchmark::Counter(issue_ms / frames * 1e-3, benchmark::Counter::kIsIterationInvariantRate);
   st.SetLabel(par ? "cpu_pool(2)" : "cpu");
 }
 BENCHMARK(BM_WholeFrame)->Arg(0)->Arg(1)->Iterations(kScriptFrames)->Unit(benchmark::kMicrosecond);
 
-// FB5 alone over the same script: relaxation passes per frame against the settling tolerance
-// (µm: 1 = the default kRelaxTolerance), and the reference schedule (−1).
+// FB5 alone over the same script: the default's direct solve (0), the reference schedule (−1),
+// and the iterative relax_while_moving (the default before the direct solve) against its settling
+// tolerance in µm (1 = kRelaxTolerance). Counters: passes (or solves) per frame.
 void BM_FB5_Script(benchmark::State& st) {
+  const bool direct = st.range(0) == 0;
   const double tol = double(st.range(0)) * 1e-6;
   ExperienceMap map = settled_map(kFrameTemplates);
   const FrameScript& script = frame_script(kScriptFrames, kFrameTemplates);
   std::size_t f = 0;
-  long passes = 0;
+  long passes = 0, solves = 0;
   for (auto _ : st) {
     map.apply(script.actions[f], script.motion[f], std::int64_t(f));
-    if (tol < 0) {
+    if (direct) {
+      solves += map.settle();
+    } else if (tol < 0) {
       if (script.actions[f].action != Action::None) {
         map.relax();
         passes += nc().em.loops;
@@ -513,9 +562,12 @@ void BM_FB5_Script(benchmark::State& st) {
     }
     f = (f + 1) % script.actions.size();
   }
-  st.counters["relax_passes_per_frame"] = double(passes) / double(st.iterations());
+  st.counters["relax_passes_per_frame"] = double(passes + std::int64_t(map.relax_stats().fallback_passes)) / double(st.iterations());
+  st.counters["direct_solves_per_frame"] = double(solves) / double(st.iterations());
+  st.counters["loop_closures"] = double(map.loop_closures() - settled_map(kFrameTemplates).loop_closures());
+  st.SetLabel(direct ? "direct (default)" : tol < 0 ? "reference schedule" : "iterative");
 }
-BENCHMARK(BM_FB5_Script)->Arg(-1)->Arg(1)->Arg(100)->Arg(1000)->Iterations(kScriptFrames)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FB5_Script)->Arg(0)->Arg(-1)->Arg(1)->Arg(100)->Arg(1000)->Iterations(kScriptFrames)->Unit(benchmark::kMicrosecond);
 
 void BM_RefWholeFrame(benchmark::State& st) {
   Store& s = store_of(kFrameTemplates);

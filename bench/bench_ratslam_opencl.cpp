@@ -4,18 +4,21 @@
 // from OpenCL profiling events (counter device_us, per iteration) and the host wall time (the
 // benchmark's real time, which includes the launch, the wait and any read-back).
 // Sizes: New College's 60×10 panoramic templates, 12 shifts, at 1000 and 5000 templates; the
-// 30×30×36 pose-cell grid; maps of 500 and 2000 experiences. Select a real GPU with the
+// 30×30×36 pose-cell grid; maps of 500 and 2000 experiences (FB4's path search, FB5's relaxation). Select a real GPU with the
 // platform file's unit "device" ({"platform": "NVIDIA", "device": 0}); this program takes the
 // first device, or ADEQUA_OPENCL_PLATFORM / ADEQUA_OPENCL_DEVICE (index or name substring).
 #include <benchmark/benchmark.h>
 
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <map>
 #include <memory>
 #include <random>
 
+#include "algorithms/ratslam/experience_map.hpp"
 #include "algorithms/ratslam/local_view.hpp"
+#include "algorithms/ratslam/messages.hpp"
 #include "algorithms/ratslam/params.hpp"
 #ifdef ADEQUA_HAVE_OPENCL
 #include "algorithms/ratslam/opencl/device_blocks.hpp"
@@ -300,6 +303,105 @@ void BM_MapRelax(benchmark::State& state) {
 // Second argument: 1 = one work group for all iterations (what maps below 16·256 nodes + links
 // use), 0 = two launches per iteration.
 BENCHMARK(BM_MapRelax)->Args({500, 1})->Args({2000, 1})->Args({2000, 0})->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// FB4 (§4.1, §4.5). The map: a chain of n experiences (link times 0.05–0.5 s) with a revisit
+// link every 50 experiences back to the one 50 earlier (as a second lap would make), random
+// times so that shortest paths are unique.
+struct PlanMap {
+  std::vector<Experience> nodes;
+  std::vector<Link> links;
+};
+PlanMap plan_map(std::size_t n) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> t(0.05, 0.5);
+  PlanMap m;
+  for (std::size_t i = 0; i < n; ++i) m.nodes.push_back({double(i) * 0.15, 0.01 * double(i % 7), 0.0, std::uint32_t(i), std::int64_t(i)});
+  for (std::size_t i = 0; i + 1 < n; ++i) m.links.push_back({std::uint32_t(i), std::uint32_t(i + 1), 0.15, 0.0, 0.0, t(rng)});
+  for (std::size_t i = 50; i < n; i += 50) m.links.push_back({std::uint32_t(i), std::uint32_t(i - 50), 0.5, 0.0, 0.0, t(rng)});
+  return m;
+}
+
+// One odometry step on the device (one work-item): em_integrate.
+void BM_MapIntegrate(benchmark::State& state) {
+  NEED_DEVICE(state);
+  MapUpdateDevice m(*u, nc().em, nc().behaviour);
+  DeviceArray odom, acc, pose;
+  const OdomMsg od{1.0, 0.1, 0.1, 1, 0};
+  odom.reserve(*u, sizeof od);
+  acc.reserve(*u, sizeof(AccumulatedMsg));
+  pose.reserve(*u, sizeof(PoseMsg));
+  write_bytes(*u, odom.mem(), 0, sizeof od, &od);
+  m.enqueue_integrate(odom.mem(), nullptr, acc.mem(), pose.mem());
+  u->finish_and_collect_ns();
+  std::int64_t ns = 0;
+  for (auto _ : state) {
+    m.enqueue_integrate(odom.mem(), nullptr, acc.mem(), pose.mem());
+    ns += u->finish_and_collect_ns();
+  }
+  finish(state, *u, ns);
+}
+BENCHMARK(BM_MapIntegrate)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// Shortest paths from the newest experience over the device graph (Bellman–Ford, double-
+// buffered), distance of the oldest read back. Second argument: 1 = one work group for the whole
+// search (what the block uses below 16·256 nodes + arcs; forced here), 0 = one launch per
+// iteration over the whole device, the change flags read every 8 iterations.
+void BM_MapShortestPaths(benchmark::State& state) {
+  NEED_DEVICE(state);
+  const auto n = std::size_t(state.range(0));
+  const PlanMap pm = plan_map(n);
+  MapUpdateDevice m(*u, nc().em, nc().behaviour);
+  m.set_single_group_limit(state.range(1) ? SIZE_MAX : 0);
+  m.load_graph(n, pm.links);
+  int iterations = m.shortest_paths(std::uint32_t(n - 1));
+  u->finish_and_collect_ns();
+  std::int64_t ns = 0;
+  for (auto _ : state) {
+    iterations = m.shortest_paths(std::uint32_t(n - 1));
+    benchmark::DoNotOptimize(m.read_distance(0));
+    ns += u->finish_and_collect_ns();
+  }
+  finish(state, *u, ns);
+  state.counters["iterations"] = iterations;
+}
+BENCHMARK(BM_MapShortestPaths)->Args({500, 1})->Args({2000, 1})->Args({2000, 0})->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// The cpu's Dijkstra (GoalPlanner::shortest_paths, Boost.Graph) on the same maps, for comparison.
+void BM_MapDijkstraCpu(benchmark::State& state) {
+  const auto n = std::size_t(state.range(0));
+  const PlanMap pm = plan_map(n);
+  std::vector<double> dist;
+  std::vector<std::int64_t> pred;
+  for (auto _ : state) {
+    GoalPlanner::shortest_paths(MapView{pm.nodes, pm.links, std::uint32_t(n - 1)}, std::uint32_t(n - 1), dist, pred);
+    benchmark::DoNotOptimize(dist.data());
+  }
+}
+BENCHMARK(BM_MapDijkstraCpu)->Arg(500)->Arg(2000)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// add_goal's nearest node (a one-group reduction) and the waypoint walk (one work-item, along
+// the path from the oldest experience to the newest) on a map of 2000 experiences.
+void BM_MapNearestAndWaypoint(benchmark::State& state) {
+  NEED_DEVICE(state);
+  const std::size_t n = 2000;
+  const PlanMap pm = plan_map(n);
+  MapUpdateDevice m(*u, nc().em, nc().behaviour);
+  DeviceArray nodes, nav;
+  nodes.reserve(*u, n * sizeof(Experience));
+  nav.reserve(*u, sizeof(NavMsg));
+  write_bytes(*u, nodes.mem(), 0, n * sizeof(Experience), pm.nodes.data());
+  m.load_graph(n, pm.links);
+  m.shortest_paths(std::uint32_t(n - 1));
+  u->finish_and_collect_ns();
+  std::int64_t ns = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(m.nearest(nodes.mem(), n, std::uint32_t(n / 2)));
+    m.enqueue_waypoint(nodes.mem(), n, n, 0, std::uint32_t(n - 1), nav.mem());
+    ns += u->finish_and_collect_ns();
+  }
+  finish(state, *u, ns);
+}
+BENCHMARK(BM_MapNearestAndWaypoint)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 #endif

@@ -43,8 +43,9 @@ std::unique_ptr<BlockImpl> RatSlamAlgorithm::make_block(const BlockSpec& block, 
 
 std::optional<Mapping> RatSlamAlgorithm::accel_mapping(const Platform& p) const {
   // Fig. 6 of the paper: image processing, template generation and matching (FB1), the pose-cell
-  // side (FB2, FB3) and the map relaxation (FB5) on the GPU; the sequential parts on the CPU.
-  // FB4 has no data-parallel work in ratslam.md (integration, Dijkstra), so it stays on the CPU.
+  // side (FB2, FB3) and the experience map (FB4, FB5) on the GPU — its Table IV times FB4 on the
+  // CPU-GPU platform at 84.81 ms against 133.93 ms on the multi-core CPU; Source and Sink (I/O)
+  // stay on the CPU.
   const UnitSpec* acc = p.first_of_kind("opencl");
   const UnitSpec* cpu = p.first_of_kind("cpu");
   if (!acc || !cpu) return std::nullopt;

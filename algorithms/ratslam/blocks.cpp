@@ -382,6 +382,7 @@ Graph build_graph(const Config& c, int width, int height) {
   fb4.outputs = {{"acc", "ratslam.Accumulated"}, {"pose", "ratslam.Pose"}, {"nav", "ratslam.Nav"}};
   fb4.functions = {ns + "OdometryAccumulator::integrate", ns + "GoalPlanner::update", ns + "GoalPlanner::shortest_paths",
                    ns + "GoalPlanner::add_goal"};
+  with_opencl(fb4);
   g.add_block(fb4);
   BlockSpec fb5{.id = "FB5", .group = "Experience map", .kinds = {"cpu"}};
   with_opencl(fb5);

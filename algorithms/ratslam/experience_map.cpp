@@ -2,6 +2,8 @@
 
 #include <boost/graph/adjacency_list.hpp>
 #include <boost/graph/dijkstra_shortest_paths.hpp>
+#include <Eigen/SparseCore>
+#include <Eigen/SparseLU>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -155,24 +157,29 @@ void ExperienceMap::relax() {
   for (int loop = 0; loop < p_.loops; ++loop) relax_pass();
 }
 
+bool ExperienceMap::new_links_fit(double tolerance) {
+  // Settled before: only the links added since can move anything. If each of them is already
+  // satisfied within the tolerance (a new node placed by the odometry it is linked with), a
+  // pass would move nothing beyond it either.
+  const double c = p_.correction;
+  bool quiet = true;
+  for (std::size_t li = settled_links_; li < links_.size() && quiet; ++li) {
+    const Link& l = links_[li];
+    const Experience& from = ex_[l.from];
+    const Experience& to = ex_[l.to];
+    const double ex = to.x - (from.x + l.d * std::cos(from.th + l.h));
+    const double ey = to.y - (from.y + l.d * std::sin(from.th + l.h));
+    const double dth = wrap_pi(to.th - (from.th + l.f));
+    quiet = std::max({std::fabs(c * ex), std::fabs(c * ey), std::fabs(c * dth)}) <= tolerance;
+  }
+  settled_links_ = links_.size();
+  return quiet;
+}
+
 int ExperienceMap::relax_while_moving(double tolerance) {
-  const double c = p_.correction, tol = tolerance;
+  const double tol = tolerance;
   if (settled_) {
-    // Settled before: only the links added since can move anything. If each of them is already
-    // satisfied within the tolerance (a new node placed by the odometry it is linked with), a
-    // pass would move nothing beyond it either.
-    bool quiet = true;
-    for (std::size_t li = settled_links_; li < links_.size() && quiet; ++li) {
-      const Link& l = links_[li];
-      const Experience& from = ex_[l.from];
-      const Experience& to = ex_[l.to];
-      const double ex = to.x - (from.x + l.d * std::cos(from.th + l.h));
-      const double ey = to.y - (from.y + l.d * std::sin(from.th + l.h));
-      const double dth = wrap_pi(to.th - (from.th + l.f));
-      quiet = std::max({std::fabs(c * ex), std::fabs(c * ey), std::fabs(c * dth)}) <= tol;
-    }
-    settled_links_ = links_.size();
-    if (quiet) return 0;
+    if (new_links_fit(tol)) return 0;
     settled_ = false;
   }
   int passes = 0;
@@ -201,12 +208,206 @@ int ExperienceMap::relax_while_moving(double tolerance) {
   return passes;
 }
 
+// The fixed point of relax_pass() (see the header for the equations; ratslam.md §4.3).
+//
+// Derivation. Per coordinate, link l's update is p ← p − c·a_l·(a_lᵀp − b_l), with a_l the
+// incidence row (−1 at from, +1 at to; |a_l|² = 2, so c = 0.5 is the orthogonal projection onto
+// a_lᵀp = b_l: cyclic Kaczmarz, i.e. SOR with ω = 2c on A·Aᵀ·y = b − A·p₀ for p = p₀ + Aᵀy).
+// Writing one pass in y and asking that it change p by nothing (it may change y by z with
+// Aᵀz = 0) gives (I/c + L)·z + A·p = b with L_qr = a_qᵀa_r for pass positions r < q. The
+// symmetric part of I/c + L on {Aᵀz = 0} is (1/c − 1)·I, so the system is regular for c < 1
+// once one node per component is held (p is defined up to a shift per component; the passes
+// keep each component's sum, so that shift is the starting centroid).
+// Headings follow the same passes with b_l = f_l lifted by the residual's current branch of
+// wrap_π; the positions' b_l use the heading of 'from' at the moment the pass reaches link l
+// (before that link's own heading update), which one heading pass from the fixed point gives.
+bool ExperienceMap::relax_to_fixed_point(double tolerance) {
+  const std::size_t n = ex_.size();
+  const double c = p_.correction;
+  if (n == 0 || links_.empty()) return true;
+  if (!(c > 0 && c < 1)) return false;
+
+  // Pass order: experiences in id order, each one's outgoing links in creation order. A link
+  // from a node to itself moves nothing in a pass (both corrections land on one node) and is left
+  // out.
+  std::vector<std::uint32_t> order;
+  order.reserve(links_.size());
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t li : out_[i])
+      if (links_[li].from != links_[li].to) order.push_back(li);
+  const std::size_t m = order.size();
+  if (m == 0) return true;
+
+  // Components (union–find); the smallest id of each is held at 0 in the solve.
+  std::vector<std::uint32_t> root(n);
+  for (std::size_t i = 0; i < n; ++i) root[i] = std::uint32_t(i);
+  auto find = [&](std::uint32_t v) {
+    while (root[v] != v) v = root[v] = root[root[v]];
+    return v;
+  };
+  for (std::uint32_t li : order) {
+    std::uint32_t a = find(links_[li].from), b = find(links_[li].to);
+    if (a != b) root[std::max(a, b)] = std::min(a, b);
+  }
+  std::vector<std::int64_t> col(n, -1);  // unknown index of a node's coordinate, −1 when held
+  std::int64_t nx = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (find(std::uint32_t(i)) != i) col[i] = std::int64_t(m) + nx++;
+  const Eigen::Index size = Eigen::Index(m) + Eigen::Index(nx);
+
+  // The system [I/c + L, A; Aᵀ, 0] over (z, p) without the held nodes' columns and rows.
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(7 * m);
+  std::vector<std::vector<std::pair<std::uint32_t, int>>> inc(n);  // node → (pass position, sign)
+  for (std::size_t q = 0; q < m; ++q) {
+    const Link& l = links_[order[q]];
+    t.emplace_back(Eigen::Index(q), Eigen::Index(q), 1.0 / c);
+    for (auto [v, s] : {std::pair{l.from, -1}, std::pair{l.to, +1}}) {
+      for (auto [r, sr] : inc[v]) t.emplace_back(Eigen::Index(q), Eigen::Index(r), double(s * sr));
+      inc[v].emplace_back(std::uint32_t(q), s);
+      if (col[v] >= 0) {
+        t.emplace_back(Eigen::Index(q), Eigen::Index(col[v]), double(s));
+        t.emplace_back(Eigen::Index(col[v]), Eigen::Index(q), double(s));
+      }
+    }
+  }
+  Eigen::SparseMatrix<double> K(size, size);
+  K.setFromTriplets(t.begin(), t.end());  // sums duplicates: two links between the same nodes
+  Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
+  lu.analyzePattern(K);
+  lu.factorize(K);
+  if (lu.info() != Eigen::Success) return false;
+
+  // Solves for one coordinate: b per pass position in, node values out (held nodes 0, then each
+  // component shifted back to the centroid of `start`).
+  std::vector<double> sum0(n), sum1(n), count(n);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(size), sol;
+  auto solve = [&](const std::vector<double>& b, const std::vector<double>& start, std::vector<double>& out) {
+    for (std::size_t q = 0; q < m; ++q) rhs[Eigen::Index(q)] = b[q];
+    sol = lu.solve(rhs);
+    out.assign(n, 0.0);
+    std::fill(sum0.begin(), sum0.end(), 0.0);
+    std::fill(sum1.begin(), sum1.end(), 0.0);
+    std::fill(count.begin(), count.end(), 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (col[i] >= 0) out[i] = sol[Eigen::Index(col[i])];
+      const std::uint32_t r = find(std::uint32_t(i));
+      sum0[r] += start[i];
+      sum1[r] += out[i];
+      count[r] += 1;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t r = find(std::uint32_t(i));
+      out[i] += (sum0[r] - sum1[r]) / count[r];
+    }
+    return lu.info() == Eigen::Success && sol.allFinite();
+  };
+
+  // Headings, lifted: each node's current value, each link's target on the branch of its
+  // current residual (wrap_π(θ_to − θ_from − f) = θ_to − θ_from − b).
+  std::vector<double> th0(n), th, bth(m), thfrom(m), b(m), x0(n), y0(n), x, y;
+  for (std::size_t i = 0; i < n; ++i) {
+    th0[i] = ex_[i].th;
+    x0[i] = ex_[i].x;
+    y0[i] = ex_[i].y;
+  }
+  for (std::size_t q = 0; q < m; ++q) {
+    const Link& l = links_[order[q]];
+    const double raw = th0[l.to] - th0[l.from];
+    bth[q] = raw - wrap_pi(raw - l.f);
+  }
+  constexpr int kBranchRounds = 4;
+  bool consistent = false;
+  for (int round = 0; round < kBranchRounds && !consistent; ++round) {
+    if (round > 0) ++stats_.branch_rounds;
+    if (!solve(bth, th0, th)) return false;
+    // One heading pass from the fixed point, as relax_pass() runs it but unwrapped: the heading
+    // each link's position update sees, and whether every residual stayed on its branch.
+    std::vector<double> cyc = th;
+    consistent = true;
+    for (std::size_t q = 0; q < m; ++q) {
+      const Link& l = links_[order[q]];
+      const double raw = cyc[l.to] - cyc[l.from];
+      const double lifted = raw - bth[q], wrapped = wrap_pi(raw - l.f);
+      if (std::fabs(lifted - wrapped) > 1e-9) {
+        bth[q] = raw - wrapped;  // the branch the passes would use here
+        consistent = false;
+      }
+      thfrom[q] = cyc[l.from];
+      cyc[l.from] += c * lifted;
+      cyc[l.to] -= c * lifted;
+    }
+  }
+  if (!consistent) return false;
+
+  // Positions given the headings of the cycle.
+  for (std::size_t q = 0; q < m; ++q) {
+    const Link& l = links_[order[q]];
+    b[q] = l.d * std::cos(thfrom[q] + l.h);
+  }
+  if (!solve(b, x0, x)) return false;
+  for (std::size_t q = 0; q < m; ++q) {
+    const Link& l = links_[order[q]];
+    b[q] = l.d * std::sin(thfrom[q] + l.h);
+  }
+  if (!solve(b, y0, y)) return false;
+
+  // Check with one real pass that it is the fixed point (restoring the solution), else give the
+  // old poses back.
+  for (std::size_t i = 0; i < n; ++i) {
+    ex_[i].x = x[i];
+    ex_[i].y = y[i];
+    ex_[i].th = wrap_pi(th[i]);
+  }
+  before_.resize(n * 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    before_[3 * i] = ex_[i].x;
+    before_[3 * i + 1] = ex_[i].y;
+    before_[3 * i + 2] = ex_[i].th;
+  }
+  relax_pass();
+  double moved = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    moved = std::max({moved, std::fabs(ex_[i].x - before_[3 * i]), std::fabs(ex_[i].y - before_[3 * i + 1]),
+                      std::fabs(wrap_pi(ex_[i].th - before_[3 * i + 2]))});
+    ex_[i].x = before_[3 * i];
+    ex_[i].y = before_[3 * i + 1];
+    ex_[i].th = before_[3 * i + 2];
+  }
+  if (!(moved <= tolerance)) {
+    for (std::size_t i = 0; i < n; ++i) {
+      ex_[i].x = x0[i];
+      ex_[i].y = y0[i];
+      ex_[i].th = th0[i];
+    }
+    return false;
+  }
+  return true;
+}
+
+int ExperienceMap::settle(double tolerance) {
+  if (p_.loops <= 0) return 0;  // exp_loops = 0: no relaxation, as in relax()
+  if (settled_) {
+    if (new_links_fit(tolerance)) return 0;
+    settled_ = false;
+  }
+  if (relax_to_fixed_point(tolerance)) {
+    ++stats_.solves;
+    settled_ = true;
+    settled_links_ = links_.size();
+    return 1;
+  }
+  ++stats_.fallbacks;
+  stats_.fallback_passes += std::uint64_t(relax_while_moving(tolerance));
+  return 0;
+}
+
 AccumulatorReset ExperienceMap::process(const ActionResult& a, const Accumulated& acc, std::int64_t frame) {
   AccumulatorReset r = apply(a, acc, frame);
   if (b_.relax_on_action_only()) {
     if (a.action != Action::None) relax();  // the reference: exp_loops passes on action frames
   } else {
-    relax_while_moving();
+    settle();
   }
   return r;
 }

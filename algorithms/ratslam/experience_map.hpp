@@ -65,17 +65,47 @@ class ExperienceMap {
   // §4.3: exp_loops Gauss–Seidel passes over the links in creation order per experience.
   void relax();
   void relax_pass();  // one pass of relax()
-  // The default behaviour's relaxation (run on every frame, §8.21 fixed): the same passes, at
-  // most exp_loops of them, but only while the map still moves — it stops after a pass at whose
-  // end no node coordinate has moved by more than kRelaxTolerance (metres or radians) from where
-  // it was at the pass's start, and a later call
-  // does nothing until a link is added whose own correction would exceed it. So the work follows
-  // what changed: nothing on a settled map, a full relaxation after a loop closure. Returns the
+  // The iterative form of the default behaviour's relaxation (settle() below computes its end
+  // point directly and falls back to this): the same passes, at most exp_loops of them, but only
+  // while the map still moves — it stops after a pass at whose end no node coordinate has moved
+  // by more than kRelaxTolerance (metres or radians) from where it was at the pass's start, and a
+  // later call does nothing until a link is added whose own correction would exceed it. So the
+  // work follows what changed: nothing on a settled map, passes after a loop closure. Returns the
   // passes run.
   static constexpr double kRelaxTolerance = 1e-6;
   int relax_while_moving(double tolerance = kRelaxTolerance);
   bool settled() const { return settled_; }
-  // Frame entry point: apply, then relax when the behaviour says so.
+
+  // The point relax_pass() converges to, computed directly (the default behaviour's relaxation).
+  // With c < 1 the passes converge, for a loop whose odometry disagrees, to a cycle: each pass
+  // moves the nodes and brings them back (with c = 0.5 the last link of a loop in pass order ends
+  // each pass satisfied, the others not). Its start point x and the per-pass link multipliers z solve
+  //   (I/c + L)·z + A·x = b,   Aᵀ·z = 0,
+  // with A the link–node incidence (−1 at 'from', +1 at 'to'), L the strictly lower triangle of
+  // A·Aᵀ in pass order (the Gauss–Seidel coupling) and b the links' targets: f for the headings,
+  // d·(cos, sin)(θ_from + h) for the positions, θ_from as the pass sees it when it reaches the
+  // link. This is not the least-squares solution (that is L = 0, the fixed point of Jacobi or of
+  // c → 0). One sparse LU per call, three right-hand sides; every component keeps its centroid,
+  // as the passes do. Returns false (poses untouched) when it does not apply or does not check
+  // out: c = 1 (the passes do not converge on an inconsistent loop), a heading residual that
+  // keeps changing branch at ±π, or a verification pass that moves a node by more than
+  // `tolerance`.
+  bool relax_to_fixed_point(double tolerance = kRelaxTolerance);
+  // The default behaviour's relaxation (§8.21 fixed: every frame): nothing while the map is
+  // settled and the links added since fit within the tolerance (as relax_while_moving decides),
+  // else relax_to_fixed_point(), else (it failed) relax_while_moving(). exp_loops = 0 turns the
+  // relaxation off as in compat. Returns 1 when it solved, 0 otherwise.
+  int settle(double tolerance = kRelaxTolerance);
+  struct RelaxStats {
+    std::uint64_t solves = 0;           // relax_to_fixed_point() calls that succeeded
+    std::uint64_t branch_rounds = 0;    // extra heading solves after a residual changed branch
+    std::uint64_t fallbacks = 0;        // settle() calls that fell back to the passes
+    std::uint64_t fallback_passes = 0;  // passes those ran
+  };
+  const RelaxStats& relax_stats() const { return stats_; }
+
+  // Frame entry point: apply, then relax when the behaviour says so (compat: relax() on action
+  // frames; default: settle() every frame).
   AccumulatorReset process(const ActionResult& a, const Accumulated& acc, std::int64_t frame);
 
   const std::vector<Experience>& experiences() const { return ex_; }
@@ -107,6 +137,10 @@ class ExperienceMap {
   bool settled_ = false;
   std::size_t settled_links_ = 0;
   std::vector<double> before_;  // scratch: node poses before a pass
+  RelaxStats stats_;
+  // Whether every link added since the map settled is satisfied within the tolerance (then a
+  // pass would move nothing beyond it); marks the links as seen.
+  bool new_links_fit(double tolerance);
 };
 
 // Node poses and link ends as FB4 receives them (a snapshot of the previous frame's map).

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <numbers>
 
@@ -409,6 +410,202 @@ std::vector<float> PoseCellsDevice::read_activity() {
 void PoseCellsDevice::write_activity(const std::vector<float>& a) {
   if (a.size() != cells_) throw std::logic_error("pose cells: activity of the wrong size");
   write_bytes(u_, P_.mem(), 0, cells_ * 4, a.data());
+}
+
+// ---------------------------------------------------------------------------------------------
+// FB4
+
+namespace {
+std::string map_update_options(std::size_t wg_one) {
+  return fmt::format(
+      "-D ODO_V={} -D ODO_W={} -D ODO_DT={} -D ODO_VALID={} -D ST_RESET={} -D ST_RESET_TIME={} -D ST_PHI={} -D NAV_WAYPOINT={} "
+      "-D NAV_DIST={} -D NAV_BEARING={} -D RADIUS={:.17g} -D WAYPOINT_RADIUS={:.17g} -D WG_ONE={} -D WG_STEP={}",
+      offsetof(OdomMsg, v), offsetof(OdomMsg, omega), offsetof(OdomMsg, dt), offsetof(OdomMsg, valid), offsetof(MapStateMsg, reset),
+      offsetof(MapStateMsg, reset_time), offsetof(MapStateMsg, reset_phi), offsetof(NavMsg, waypoint), offsetof(NavMsg, subgoal_distance),
+      offsetof(NavMsg, subgoal_bearing), GoalPlanner::kGoalRadius, GoalPlanner::kWaypointRadius, wg_one, kCellGroup);
+}
+// Iterations enqueued between two reads of the change flags in the multi-launch search.
+constexpr int kSsspBatch = 8;
+}  // namespace
+
+MapUpdateDevice::MapUpdateDevice(OpenClUnit& u, const ExperienceMapParams& p, Behaviour) : u_(u) {
+  require_fp64(u);
+  wg_one_ = group_size(u);
+  single_group_limit_ = 16 * wg_one_;
+  const std::string opts = map_update_options(wg_one_);
+  program_ = "ratslam.map_update " + opts;
+  u.program(program_, source(ocl_kernels::kMapUpdate), opts);
+  // The accumulator's initial state, as OdometryAccumulator's constructor: φ = θ = the initial
+  // heading, the rest zero.
+  const double phi = p.initial_em_deg * kPi / 180;
+  const double s[8] = {0, 0, phi, 0, 0, 0, phi, 0};
+  state_.reserve(u, sizeof s);
+  write_bytes(u, state_.mem(), 0, sizeof s, s);
+  out_.reserve(u, 16);
+  info_.reserve(u, 16);
+  off_.reserve(u, 65 * 4);
+  to_.reserve(u, 128 * 4);
+  w_.reserve(u, 128 * 8);
+  d0_.reserve(u, 64 * 8);
+  d1_.reserve(u, 64 * 8);
+  p0_.reserve(u, 64 * 4);
+  p1_.reserve(u, 64 * 4);
+  flags_.reserve(u, 64 * 4);
+}
+
+void MapUpdateDevice::enqueue_integrate(cl_mem odom, cl_mem state, cl_mem acc, cl_mem pose) {
+  cl_kernel k = u_.kernel(program_, "em_integrate");
+  cl_mem s = state_.mem(), st = state ? state : state_.mem();  // a valid buffer even without a state
+  set_args(k, odom, st, cl_int(state ? 1 : 0), s, acc, pose);
+  u_.enqueue(k, 1, 1);
+}
+
+std::vector<double> MapUpdateDevice::read_accumulator() {
+  std::vector<double> v(8);
+  read_bytes(u_, state_.mem(), 0, 8 * sizeof(double), v.data());
+  return v;
+}
+
+std::int64_t MapUpdateDevice::nearest(cl_mem nodes, std::size_t n, std::uint32_t target) {
+  if (n == 0 || target >= n) return -1;
+  cl_kernel k = u_.kernel(program_, "em_nearest");
+  cl_mem out = out_.mem();
+  set_args(k, nodes, cl_int(n), cl_int(target), out);
+  u_.enqueue(k, wg_one_, wg_one_);
+  cl_int id = -1;
+  read_bytes(u_, out, 0, sizeof id, &id);
+  return id;
+}
+
+void MapUpdateDevice::update_graph(cl_mem links, std::size_t n_links, std::size_t n_nodes) {
+  if (n_links < links_.size()) {  // not an extension of the graph held: start anew
+    links_.clear();
+    csr_dirty_ = true;
+  }
+  if (n_links > links_.size()) {
+    const std::size_t first = links_.size();
+    links_.resize(n_links);
+    read_bytes(u_, links, first * sizeof(Link), (n_links - first) * sizeof(Link), links_.data() + first);
+    csr_dirty_ = true;
+  }
+  if (n_nodes != graph_nodes_) csr_dirty_ = true;
+  graph_nodes_ = n_nodes;
+  if (csr_dirty_) upload_graph();
+}
+
+void MapUpdateDevice::load_graph(std::size_t n_nodes, const std::vector<Link>& links) {
+  links_ = links;
+  graph_nodes_ = n_nodes;
+  upload_graph();
+}
+
+void MapUpdateDevice::upload_graph() {
+  // CSR over both directions of every link, arcs per node in link order (the kernels' tie rule
+  // makes the order irrelevant to the result). As GoalPlanner::shortest_paths: links naming a
+  // node outside the snapshot are left out and a negative time costs 0; self-loops never
+  // shorten a path and are left out too.
+  const std::size_t n = graph_nodes_;
+  std::vector<int> off(n + 1, 0);
+  for (const Link& l : links_)
+    if (l.from < n && l.to < n && l.from != l.to) ++off[l.from + 1], ++off[l.to + 1];
+  for (std::size_t i = 0; i < n; ++i) off[i + 1] += off[i];
+  std::vector<int> to(std::size_t(off[n]) + 1, 0), fill(off.begin(), off.end() - 1);
+  std::vector<double> w(to.size(), 0.0);
+  for (const Link& l : links_) {
+    if (!(l.from < n && l.to < n && l.from != l.to)) continue;
+    const double c = std::max(0.0, l.t);
+    to[std::size_t(fill[l.from])] = int(l.to), w[std::size_t(fill[l.from]++)] = c;
+    to[std::size_t(fill[l.to])] = int(l.from), w[std::size_t(fill[l.to]++)] = c;
+  }
+  off_.reserve(u_, off.size() * 4);
+  to_.reserve(u_, to.size() * 4);
+  w_.reserve(u_, w.size() * 8);
+  write_later(u_, off_.mem(), 0, off.size() * 4, off.data());
+  write_later(u_, to_.mem(), 0, to.size() * 4, to.data());
+  write_later(u_, w_.mem(), 0, w.size() * 8, w.data());
+  d0_.reserve(u_, std::max<std::size_t>(n, 1) * 8);
+  d1_.reserve(u_, std::max<std::size_t>(n, 1) * 8);
+  p0_.reserve(u_, std::max<std::size_t>(n, 1) * 4);
+  p1_.reserve(u_, std::max<std::size_t>(n, 1) * 4);
+  check(clFinish(u_.queue()), "clFinish");  // the host vectors go out of scope
+  csr_nodes_ = n;
+  csr_dirty_ = false;
+}
+
+int MapUpdateDevice::shortest_paths(std::uint32_t source) {
+  const std::size_t n = csr_nodes_;
+  if (source >= n) throw std::logic_error("map update: shortest paths from a node outside the graph");
+  // Bellman–Ford needs at most n − 1 iterations that change something (a shortest path has at
+  // most n − 1 arcs); the tie rule only lowers predecessor ids at equal distance, which may add
+  // as many again. One more detects the fixed point.
+  const int max_iter = int(2 * n + 2);
+  cl_mem off = off_.mem(), to = to_.mem(), w = w_.mem(), d0 = d0_.mem(), p0 = p0_.mem(), d1 = d1_.mem(), p1 = p1_.mem();
+  std::size_t arcs = 0;
+  for (const Link& l : links_) arcs += (l.from < n && l.to < n && l.from != l.to) ? 2 : 0;
+  if (n + arcs <= single_group_limit_) {
+    cl_kernel k = u_.kernel(program_, "em_sssp_group");
+    cl_mem info = info_.mem();
+    set_args(k, off, to, w, cl_int(n), cl_int(source), d0, p0, d1, p1, cl_int(max_iter), info);
+    u_.enqueue(k, wg_one_, wg_one_);
+    cl_int r[2] = {0, 0};
+    read_bytes(u_, info, 0, sizeof r, r);
+    if (!r[1]) throw std::logic_error("map update: shortest paths did not converge");
+    return r[0];
+  }
+  cl_kernel ki = u_.kernel(program_, "em_sssp_init");
+  set_args(ki, d0, p0, cl_int(n), cl_int(source));
+  u_.enqueue(ki, round_up(n, kCellGroup), kCellGroup);
+  cl_kernel ks = u_.kernel(program_, "em_sssp_step");
+  const std::size_t groups = round_up(n, kCellGroup) / kCellGroup;
+  flags_.reserve(u_, std::size_t(kSsspBatch) * groups * 4);
+  std::vector<cl_int> flags(std::size_t(kSsspBatch) * groups);
+  int it = 0;
+  while (it < max_iter) {
+    // A batch of iterations, each writing its own row of change flags; iterations after the
+    // fixed point change nothing, so running a few too many is harmless.
+    for (int b = 0; b < kSsspBatch; ++b, ++it) {
+      const bool odd = it & 1;
+      cl_mem dc = odd ? d1 : d0, pc = odd ? p1 : p0, dn = odd ? d0 : d1, pn = odd ? p0 : p1;
+      cl_mem fl = flags_.mem();
+      set_args(ks, off, to, w, cl_int(n), dc, pc, dn, pn, fl, cl_int(std::size_t(b) * groups));
+      u_.enqueue(ks, groups * kCellGroup, kCellGroup);
+    }
+    read_bytes(u_, flags_.mem(), 0, flags.size() * 4, flags.data());
+    for (int b = 0; b < kSsspBatch; ++b) {
+      bool any = false;
+      for (std::size_t g = 0; g < groups; ++g) any |= flags[std::size_t(b) * groups + g] != 0;
+      if (!any) return it - kSsspBatch + b + 1;  // both buffers hold the fixed point
+    }
+  }
+  throw std::logic_error("map update: shortest paths did not converge");
+}
+
+double MapUpdateDevice::read_distance(std::uint32_t node) {
+  if (node >= csr_nodes_) throw std::logic_error("map update: distance of a node outside the graph");
+  double d = 0;
+  read_bytes(u_, d0_.mem(), std::size_t(node) * 8, 8, &d);
+  return d;
+}
+
+void MapUpdateDevice::read_paths(std::vector<double>& dist, std::vector<std::int64_t>& pred) {
+  const std::size_t n = csr_nodes_;
+  dist.assign(n, 0.0);
+  std::vector<cl_int> p(n, -1);
+  if (n) {
+    read_later(u_, d0_.mem(), 0, n * 8, dist.data());
+    read_later(u_, p0_.mem(), 0, n * 4, p.data());
+    check(clFinish(u_.queue()), "clFinish");
+  }
+  pred.assign(p.begin(), p.end());
+}
+
+void MapUpdateDevice::enqueue_waypoint(cl_mem nodes, std::size_t n, std::size_t pred_n, std::uint32_t goal, std::uint32_t current,
+                                       cl_mem nav) {
+  if (goal >= n || current >= n) throw std::logic_error("map update: waypoint of a node outside the map");
+  cl_kernel k = u_.kernel(program_, "em_waypoint");
+  cl_mem pred = p0_.mem();
+  set_args(k, nodes, cl_int(n), pred, cl_int(std::min(pred_n, csr_nodes_)), cl_int(goal), cl_int(current), nav);
+  u_.enqueue(k, 1, 1);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -1,7 +1,8 @@
 #pragma once
 // RatSLAM on an OpenCL device (issue 8): the state and kernels of FB1 (local view), FB2 (view-cell
-// records), FB3 (pose-cell network) and FB5's parallel relaxation, as engines that the opencl
-// blocks (opencl_blocks.hpp), the tests and the benchmark drive. State stays in device buffers
+// records), FB3 (pose-cell network), FB4 (map update, path to goal) and FB5's parallel
+// relaxation, as engines that the opencl blocks (opencl_blocks.hpp), the tests and the benchmark
+// drive. State stays in device buffers
 // between frames; each engine enqueues on the unit's in-order queue and reads back only the few
 // bytes its host side needs (the store size, the packet-centre sums, the poses an action uses).
 //
@@ -17,7 +18,15 @@
 //        from the odometry (the per-layer shifts), the 3-atan2 decode of the centre, and the
 //        experience decision of §3.5 (sequential, on a list that changes every few frames).
 //        Bit-identical except for the normalising total (see kernels.cpp).
-//   FB4  cpu only: its work (odometry integration, Dijkstra towards a goal) is sequential.
+//   FB4  device: odometry integration (one work-item; the accumulator stays on the device), the
+//        nearest node of a new goal (a reduction), the shortest paths from the current node over
+//        the map kept on the device in CSR (Bellman–Ford with double-buffered relaxation; Dijkstra's
+//        tree and bits when shortest paths are unique), and the waypoint walk along the
+//        predecessors (one work-item) into the NavMsg. Host: the goal list, the reached / timeout
+//        / unreachable bookkeeping of §4.5 (it reads back the current and goal poses and the goal's
+//        distance), and the CSR, rebuilt from the links appended since the last plan (only those
+//        are read back) and uploaded when a plan needs it. The integration's cos/sin are the
+//        device's: within 1e-12 m of the host's, not its bits (tests/ratslam_opencl measures it).
 //   FB5  host: create node / edge / set (ExperienceMap::apply, the cpu code); device: relaxation
 //        by the Jacobi variant — flagged, because Gauss–Seidel's order matters: it gives the same
 //        counts and a map within a tolerance of the cpu's, not the same bits.
@@ -187,6 +196,54 @@ class MapDevice {
   ExperienceMap map_;
   std::size_t wg_one_ = 256, single_group_limit_ = 16 * 256;
   DeviceArray nodes_, links_, adj_off_, adj_, res_;
+};
+
+// FB4 (§4.1, §4.5): the device parts of the experience-map update; MapUpdateOpenCl
+// (opencl_blocks.cpp) keeps the goal bookkeeping on the host around them.
+class MapUpdateDevice {
+ public:
+  MapUpdateDevice(OpenClUnit& u, const ExperienceMapParams& p, Behaviour b);
+  // §4.1: applies the reset carried by `state` (a MapStateMsg; nullptr on frame 0), integrates
+  // `odom` (OdomMsg) when it is valid, writes `acc` (AccumulatedMsg) and `pose` (PoseMsg). Enqueued.
+  void enqueue_integrate(cl_mem odom, cl_mem state, cl_mem acc, cl_mem pose);
+  // The accumulator state (Δx, Δy, φ, τ, x, y, θ, time); waits.
+  std::vector<double> read_accumulator();
+  // add_goal's search: the nearest of the n nodes (device Experience array) to node `target`
+  // within GoalPlanner::kGoalRadius, or −1; waits.
+  std::int64_t nearest(cl_mem nodes, std::size_t n, std::uint32_t target);
+  // The device graph: the CSR of the first n_links links of `links` (device Link array) over
+  // n_nodes nodes. Only the links appended since the last call are read back; the CSR is rebuilt
+  // and uploaded when it changed. A snapshot with fewer links than the graph holds starts anew.
+  void update_graph(cl_mem links, std::size_t n_links, std::size_t n_nodes);
+  // The same from host links (tests, benchmark): replaces the graph.
+  void load_graph(std::size_t n_nodes, const std::vector<Link>& links);
+  // Shortest paths from `source` over the device graph (GoalPlanner::shortest_paths): one launch
+  // (a single work group) while nodes + arcs ≤ single_group_limit(), else one launch per
+  // iteration over the whole device, the change flags read back every few iterations. Returns
+  // the iterations run; waits.
+  int shortest_paths(std::uint32_t source);
+  // After shortest_paths: one distance (POS_INF when unreachable), or all of them and the
+  // predecessors (−1 for the source and unreachable nodes); wait.
+  double read_distance(std::uint32_t node);
+  void read_paths(std::vector<double>& dist, std::vector<std::int64_t>& pred);
+  // The waypoint of §4.5 into `nav` (device NavMsg: waypoint, subgoal distance and bearing), from
+  // the predecessors of the last plan over its first pred_n nodes. Enqueued.
+  void enqueue_waypoint(cl_mem nodes, std::size_t n, std::size_t pred_n, std::uint32_t goal, std::uint32_t current, cl_mem nav);
+  std::size_t graph_nodes() const { return graph_nodes_; }
+  std::size_t graph_links() const { return links_.size(); }
+  std::size_t single_group_limit() const { return single_group_limit_; }
+  void set_single_group_limit(std::size_t n) { single_group_limit_ = n; }
+
+ private:
+  void upload_graph();
+
+  OpenClUnit& u_;
+  std::string program_;
+  std::size_t wg_one_ = 256, single_group_limit_ = 16 * 256;
+  std::size_t graph_nodes_ = 0, csr_nodes_ = 0;
+  bool csr_dirty_ = true;
+  std::vector<Link> links_;  // host mirror of the graph's links (structure and cost only)
+  DeviceArray state_, out_, off_, to_, w_, d0_, p0_, d1_, p1_, flags_, info_;
 };
 
 // The scalar reference of the device relaxation: `loops` Jacobi iterations, every node moved by

@@ -567,4 +567,207 @@ KERNEL void em_relax_group(GLOBAL double* nodes, int nnodes, GLOBAL const double
 }
 )CLC";
 
+const char* const kMapUpdate = R"CLC(
+/* wrap_π into (−π, π], as experience_map.cpp. */
+FN double wrap_pi(double a) {
+  if (a > 3 * M_PI || a < -3 * M_PI) a = fmod(a, 2 * M_PI);
+  if (a > M_PI) a -= 2 * M_PI;
+  else if (a <= -M_PI) a += 2 * M_PI;
+  if (a > M_PI) a -= 2 * M_PI;
+  else if (a <= -M_PI) a += 2 * M_PI;
+  return a;
+}
+
+/* §4.1, one work-item. s: the accumulator state (Δx, Δy, φ, τ) and the dead-reckoned pose
+   (x, y, θ, time), 8 doubles kept on the device between frames. First the reset of the previous
+   frame's SET (MapStateMsg, when has_state), then, when the odometry is valid, the heading before
+   the translation, in OdometryAccumulator::integrate's order of operations (FP_CONTRACT off). The
+   only difference from the host: this cos/sin are the device's (OpenCL allows 4 ulp). */
+KERNEL void em_integrate(GLOBAL const uchar* odom, GLOBAL const uchar* state, int has_state, GLOBAL double* s,
+                         GLOBAL double* acc, GLOBAL double* pose) {
+  if (GID != 0) return;
+  if (has_state && *(GLOBAL const u32*)(state + ST_RESET)) {
+    s[0] = 0;
+    s[1] = 0;
+    s[2] = *(GLOBAL const double*)(state + ST_PHI);
+    if (*(GLOBAL const u32*)(state + ST_RESET_TIME)) s[3] = 0;
+  }
+  if (*(GLOBAL const int*)(odom + ODO_VALID)) {
+    const double v = *(GLOBAL const double*)(odom + ODO_V);
+    const double w = *(GLOBAL const double*)(odom + ODO_W);
+    const double dt = *(GLOBAL const double*)(odom + ODO_DT);
+    s[2] = wrap_pi(s[2] + w * dt);
+    s[0] += v * dt * cos(s[2]);
+    s[1] += v * dt * sin(s[2]);
+    s[3] += dt;
+    s[6] = wrap_pi(s[6] + w * dt);
+    s[4] += v * dt * cos(s[6]);
+    s[5] += v * dt * sin(s[6]);
+    s[7] += dt;
+  }
+  for (int k = 0; k < 4; ++k) {
+    acc[k] = s[k];
+    pose[k] = s[4 + k];
+  }
+}
+
+/* add_goal (§4.5): the nearest node to node `target` within RADIUS, as GoalPlanner::add_goal
+   (strictly nearer replaces; among equal distances the lower id). One work group: a strided scan
+   per work-item (ascending ids, so its own ties keep the lower id), then a tree reduction on
+   (distance, id). nodes: Experience (x, y, θ, vt, frame: 5 words). out[0]: the id or −1. */
+KERNEL void em_nearest(GLOBAL const double* nodes, int n, int target, GLOBAL int* out) {
+  LOCAL double bd[WG_ONE];
+  LOCAL int bi[WG_ONE];
+  const double x = nodes[5 * (i64)target], y = nodes[5 * (i64)target + 1];
+  double d0 = RADIUS;
+  int i0 = -1;
+  for (int i = LID; i < n; i += LSIZE) {
+    const double d = hypot(nodes[5 * (i64)i] - x, nodes[5 * (i64)i + 1] - y);
+    if (d < d0) {
+      d0 = d;
+      i0 = i;
+    }
+  }
+  bd[LID] = d0;
+  bi[LID] = i0;
+  SYNC();
+  for (int h = WG_ONE / 2; h > 0; h /= 2) {
+    if (LID < h) {
+      const double d = bd[LID + h];
+      const int i = bi[LID + h];
+      if (i >= 0 && (d < bd[LID] || (d == bd[LID] && (bi[LID] < 0 || i < bi[LID])))) {
+        bd[LID] = d;
+        bi[LID] = i;
+      }
+    }
+    SYNC();
+  }
+  if (LID == 0) out[0] = bi[0];
+}
+
+/* Shortest paths (§4.5: the links as an undirected graph, cost t) by Bellman–Ford with
+   double-buffered (Jacobi) relaxation: each iteration every node takes the best of its own value
+   and dist[j] + w over its arcs, reading only the previous iteration's buffers and writing only its
+   own entries of the next ones, so no atomics are needed. Graph in CSR: off[n + 1], arc_to and
+   arc_w per arc (both directions of every link, self-loops left out).
+   Tie rule (deterministic, independent of the arc order and of the work partition): a candidate
+   (c, j) replaces (dist, pred) when c < dist, or c == dist and j < pred — so at the fixed point
+   pred[i] is the lowest id j with dist[j] + w(j, i) == dist[i]. When every node's shortest path is
+   unique this is Dijkstra's tree, and since dist is then summed along the same path in the same
+   order, the same bits. Returns whether the node's entry changed. */
+FN int sssp_relax(int i, GLOBAL const int* off, GLOBAL const int* to, GLOBAL const double* w, GLOBAL const double* d,
+                  GLOBAL const int* p, GLOBAL double* dn, GLOBAL int* pn) {
+  double bd = d[i];
+  int bp = p[i];
+  const int e = off[i + 1];
+  for (int q = off[i]; q < e; ++q) {
+    const int j = to[q];
+    const double dj = d[j];
+    if (dj == POS_INF) continue;
+    const double c = dj + w[q];
+    if (c < bd || (c == bd && j < bp)) {
+      bd = c;
+      bp = j;
+    }
+  }
+  dn[i] = bd;
+  pn[i] = bp;
+  return bd != d[i] || bp != p[i];
+}
+
+KERNEL void em_sssp_init(GLOBAL double* d, GLOBAL int* p, int n, int src) {
+  const int i = GID;
+  if (i >= n) return;
+  d[i] = i == src ? 0.0 : (double)POS_INF;
+  p[i] = -1;
+}
+
+/* One iteration over the whole device (one work-item per node, groups of WG_STEP): reads (d, p),
+   writes (dn, pn); each group writes whether any of its nodes changed to flags[flag_base + GROUP] (a
+   reduction in local memory, so no two work-items write the same word). */
+KERNEL void em_sssp_step(GLOBAL const int* off, GLOBAL const int* to, GLOBAL const double* w, int n,
+                         GLOBAL const double* d, GLOBAL const int* p, GLOBAL double* dn, GLOBAL int* pn,
+                         GLOBAL int* flags, int flag_base) {
+  LOCAL int ch[WG_STEP];
+  const int i = GID;
+  ch[LID] = i < n ? sssp_relax(i, off, to, w, d, p, dn, pn) : 0;
+  SYNC();
+  for (int h = WG_STEP / 2; h > 0; h /= 2) {
+    if (LID < h) ch[LID] |= ch[LID + h];
+    SYNC();
+  }
+  if (LID == 0) flags[flag_base + GROUP] = ch[0];
+}
+
+/* The whole search in one launch, as one work group (barriers between iterations): initialise,
+   iterate until an iteration changes nothing (or max_iter), ping-ponging between (d0, p0) and
+   (d1, p1). The last iteration changed nothing, so both buffers hold the result. info[0]: the
+   iterations run; info[1]: 1 when converged. */
+KERNEL void em_sssp_group(GLOBAL const int* off, GLOBAL const int* to, GLOBAL const double* w, int n, int src,
+                          GLOBAL double* d0, GLOBAL int* p0, GLOBAL double* d1, GLOBAL int* p1, int max_iter,
+                          GLOBAL int* info) {
+  LOCAL int ch[WG_ONE];
+  for (int i = LID; i < n; i += LSIZE) {
+    d0[i] = i == src ? 0.0 : (double)POS_INF;
+    p0[i] = -1;
+  }
+  SYNC();
+  int it = 0, converged = 0;
+  while (it < max_iter) {
+    GLOBAL double* dc = (it & 1) ? d1 : d0;
+    GLOBAL int* pc = (it & 1) ? p1 : p0;
+    GLOBAL double* dn = (it & 1) ? d0 : d1;
+    GLOBAL int* pn = (it & 1) ? p0 : p1;
+    int mine = 0;
+    for (int i = LID; i < n; i += LSIZE) mine |= sssp_relax(i, off, to, w, dc, pc, dn, pn);
+    ch[LID] = mine;
+    SYNC();
+    for (int h = WG_ONE / 2; h > 0; h /= 2) {
+      if (LID < h) ch[LID] |= ch[LID + h];
+      SYNC();
+    }
+    const int any = ch[0];
+    ++it;
+    SYNC(); /* every work-item has read ch[0] before the next iteration overwrites it */
+    if (!any) {
+      converged = 1;
+      break;
+    }
+  }
+  if (LID == 0) {
+    info[0] = it;
+    info[1] = converged;
+  }
+}
+
+/* The waypoint of §4.5, one work-item (a walk along one path): from the goal towards the current
+   node (excluded) over the predecessors of the last plan (pred_n entries), stopping at the first
+   node within WAYPOINT_RADIUS of the current node; else the node next to the current one on the
+   path, else the goal. Writes the waypoint id, the subgoal distance and the bearing relative to
+   the current node's heading into the NavMsg (offsets NAV_WAYPOINT, NAV_DIST, NAV_BEARING), as
+   GoalPlanner::update. */
+KERNEL void em_waypoint(GLOBAL const double* nodes, int n, GLOBAL const int* pred, int pred_n, int goal, int current,
+                        GLOBAL uchar* nav) {
+  if (GID != 0) return;
+  const double cx = nodes[5 * (i64)current], cy = nodes[5 * (i64)current + 1], cth = nodes[5 * (i64)current + 2];
+  int node = goal, before_current = -1, waypoint = -1;
+  for (int guard = 0; node >= 0 && guard <= n; ++guard) {
+    if (node == current) break;
+    GLOBAL const double* e = nodes + 5 * (i64)node;
+    if (hypot(e[0] - cx, e[1] - cy) < WAYPOINT_RADIUS) {
+      waypoint = node;
+      break;
+    }
+    const int p = node < pred_n ? pred[node] : -1;
+    if (p == current) before_current = node;
+    node = p;
+  }
+  if (waypoint < 0) waypoint = before_current >= 0 ? before_current : goal;
+  GLOBAL const double* wp = nodes + 5 * (i64)waypoint;
+  *(GLOBAL i64*)(nav + NAV_WAYPOINT) = waypoint;
+  *(GLOBAL double*)(nav + NAV_DIST) = hypot(wp[0] - cx, wp[1] - cy);
+  *(GLOBAL double*)(nav + NAV_BEARING) = wrap_pi(atan2(wp[1] - cy, wp[0] - cx) - cth);
+}
+)CLC";
+
 }  // namespace adequa::ratslam::ocl_kernels

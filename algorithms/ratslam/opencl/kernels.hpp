@@ -16,5 +16,11 @@ extern const char* const kViewCells;
 extern const char* const kPoseCells;
 // FB5's parallel relaxation (the flagged Jacobi variant of §4.3). No defines.
 extern const char* const kRelax;
+// FB4, the experience-map update (§4.1, §4.5): odometry integration, the nearest node of a goal,
+// shortest paths over the map (Bellman–Ford, double-buffered), the waypoint. Defines: the byte
+// offsets ODO_V, ODO_W, ODO_DT, ODO_VALID (OdomMsg), ST_RESET, ST_RESET_TIME, ST_PHI (MapStateMsg),
+// NAV_WAYPOINT, NAV_DIST, NAV_BEARING (NavMsg); RADIUS, WAYPOINT_RADIUS (GoalPlanner's, metres);
+// WG_ONE, WG_STEP (work-group sizes, powers of two).
+extern const char* const kMapUpdate;
 
 }  // namespace adequa::ratslam::ocl_kernels

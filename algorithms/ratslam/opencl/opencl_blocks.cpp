@@ -6,8 +6,11 @@
 
 #ifdef ADEQUA_HAVE_OPENCL
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <limits>
+#include <optional>
 #include <vector>
 
 #include "algorithms/ratslam/messages.hpp"
@@ -71,6 +74,31 @@ void warm_map(OpenClUnit& u, const Config& c) {
   m.load({Experience{0, 0, 0, 0, 0}, Experience{1, 0, 0.1, 1, 1}}, {Link{0, 1, 1.0, 0.0, 0.0, 1.0}});
   m.enqueue_relax();
   m.read_nodes();
+}
+
+void warm_map_update(OpenClUnit& u, const Config& c) {
+  MapUpdateDevice m(u, c.em, c.behaviour);
+  DeviceArray odom, acc, pose, nodes, links, nav;
+  const OdomMsg od{1.0, 0.1, 0.1, 1, 0};
+  const Experience ex[3] = {{0, 0, 0, 0, 0}, {1, 0, 0, 1, 1}, {2, 0, 0, 2, 2}};
+  const Link ln[2] = {{0, 1, 1.0, 0.0, 0.0, 1.0}, {1, 2, 1.0, 0.0, 0.0, 1.0}};
+  odom.reserve(u, sizeof od);
+  acc.reserve(u, sizeof(AccumulatedMsg));
+  pose.reserve(u, sizeof(PoseMsg));
+  nodes.reserve(u, sizeof ex);
+  links.reserve(u, sizeof ln);
+  nav.reserve(u, sizeof(NavMsg));
+  write_bytes(u, odom.mem(), 0, sizeof od, &od);
+  write_bytes(u, nodes.mem(), 0, sizeof ex, ex);
+  write_bytes(u, links.mem(), 0, sizeof ln, ln);
+  m.enqueue_integrate(odom.mem(), nullptr, acc.mem(), pose.mem());
+  m.nearest(nodes.mem(), 3, 1);
+  m.update_graph(links.mem(), 2, 3);
+  m.shortest_paths(0);
+  m.set_single_group_limit(0);  // the multi-launch search's kernels too
+  m.shortest_paths(0);
+  m.enqueue_waypoint(nodes.mem(), 3, 3, 2, 0, nav.mem());
+  adequa::ocl::check(clFinish(u.queue()), "clFinish");
 }
 
 class LocalViewOpenCl final : public BlockImpl {
@@ -166,6 +194,118 @@ class PoseCellsOpenCl final : public BlockImpl {
   ActionMsg action_;
 };
 
+// FB4 (ratslam.md §4.1, §4.5) with the device parts of MapUpdateDevice; the goal list and its
+// bookkeeping stay on the host, in GoalPlanner::update's order, so the counters, the waypoint
+// and the plan's timeout are the cpu block's (the timeout is summed from the same link times along
+// the same path, and the host keeps the same clock: the sum of the valid steps' dt).
+class MapUpdateOpenCl final : public BlockImpl {
+ public:
+  explicit MapUpdateOpenCl(const Config& c) : c_(c), goal_every_(c.em.goal_every_frames) {}
+  void prepare(BlockContext& ctx) override {
+    OpenClUnit& u = cl_unit(ctx);
+    warm_map_update(u, c_);
+    dev_ = std::make_unique<MapUpdateDevice>(u, c_.em, c_.behaviour);
+    nav_buf_.reserve(u, sizeof(NavMsg));
+    write_nav(u);
+    u.finish_and_collect_ns();
+  }
+  void process(BlockContext& ctx) override {
+    OpenClUnit& u = cl_unit(ctx);
+    const Buffer& odom = ctx.input("odom");
+    const Buffer& state = ctx.input("state");  // the delay-1 inputs are empty on frame 0
+    const Buffer& nodes = ctx.input("map_nodes");
+    const Buffer& links = ctx.input("map_links");
+    const bool has_state = state.bytes >= sizeof(MapStateMsg);
+    OdomMsg od;
+    MapStateMsg st;
+    read_input_later(u, ctx, "odom", od);
+    if (has_state) read_input_later(u, ctx, "state", st);
+    dev_->enqueue_integrate(mem(odom), has_state ? mem(state) : nullptr, mem(ctx.output("acc", sizeof(AccumulatedMsg))),
+                            mem(ctx.output("pose", sizeof(PoseMsg))));
+    adequa::ocl::check(clFinish(u.queue()), "clFinish");
+    if (od.valid) {
+      now_ += od.dt;  // OdometryAccumulator::time()
+      Map m{nodes.bytes ? mem(nodes) : nullptr, nodes.bytes / sizeof(Experience), links.bytes ? mem(links) : nullptr,
+            links.bytes / sizeof(Link), has_state ? st.current : 0u};
+      // Goals: every K frames, one at an experience created earlier (half-way through the map).
+      if (goal_every_ > 0 && ctx.frame() > 0 && ctx.frame() % goal_every_ == 0 && m.n > 0) add_goal(u, m, std::uint32_t(m.n / 2));
+      if (!goals_.empty()) update(u, m);
+    }
+    adequa::ocl::check(clEnqueueCopyBuffer(u.queue(), nav_buf_.mem(), mem(ctx.output("nav", sizeof(NavMsg))), 0, 0, sizeof(NavMsg), 0,
+                                           nullptr, nullptr),
+                       "clEnqueueCopyBuffer");
+    ctx.report_device_ns(u.finish_and_collect_ns());
+  }
+
+ private:
+  struct Map {
+    cl_mem nodes;
+    std::size_t n;
+    cl_mem links;
+    std::size_t nl;
+    std::uint32_t current;
+  };
+  // GoalPlanner::add_goal at the pose of node `target`.
+  void add_goal(OpenClUnit&, const Map& m, std::uint32_t target) {
+    if (goals_.size() >= GoalPlanner::kMaxGoals) return;  // rejected (not in the NavMsg)
+    const std::int64_t best = dev_->nearest(m.nodes, m.n, target);
+    if (best < 0) return;
+    goals_.push_back(std::uint32_t(best));
+    ++nav_.goals_set;
+  }
+  // GoalPlanner::update: the same steps in the same order.
+  void update(OpenClUnit& u, const Map& m) {
+    nav_.goal = nav_.waypoint = -1;
+    nav_.subgoal_distance = nav_.subgoal_bearing = 0;
+    if (m.n == 0 || m.current >= m.n) return write_nav(u);
+    Experience cur, goal;
+    read_later(u, m.nodes, std::size_t(m.current) * sizeof(Experience), sizeof cur, &cur);
+    read_later(u, m.nodes, std::size_t(goals_.front()) * sizeof(Experience), sizeof goal, &goal);
+    adequa::ocl::check(clFinish(u.queue()), "clFinish");
+    if (std::hypot(goal.x - cur.x, goal.y - cur.y) < GoalPlanner::kGoalRadius) {
+      goals_.erase(goals_.begin());
+      ++nav_.reached;
+      timeout_.reset();
+    } else if (timeout_ && now_ > *timeout_) {
+      goals_.erase(goals_.begin());
+      ++nav_.timed_out;
+      timeout_.reset();
+    }
+    if (goals_.empty()) return write_nav(u);
+    if (!timeout_) {
+      dev_->update_graph(m.links, m.nl, m.n);
+      dev_->shortest_paths(m.current);
+      const double dg = dev_->read_distance(goals_.front());
+      if (!std::isfinite(dg) || dg == std::numeric_limits<double>::max()) {
+        goals_.erase(goals_.begin());
+        ++nav_.unreachable;
+        return write_nav(u);
+      }
+      timeout_ = now_ + dg;
+      plan_nodes_ = m.n;
+    }
+    nav_.goal = goals_.front();
+    write_nav(u);  // the host's fields; the kernel then writes the waypoint's
+    dev_->enqueue_waypoint(m.nodes, m.n, plan_nodes_, goals_.front(), m.current, nav_buf_.mem());
+  }
+  void write_nav(OpenClUnit& u) {
+    msg_ = NavMsg{nav_.goal, nav_.waypoint, nav_.subgoal_distance, nav_.subgoal_bearing, nav_.goals_set, nav_.reached, nav_.timed_out,
+                  nav_.unreachable};
+    write_later(u, nav_buf_.mem(), 0, sizeof msg_, &msg_);
+  }
+
+  Config c_;
+  int goal_every_;
+  std::unique_ptr<MapUpdateDevice> dev_;
+  double now_ = 0;
+  std::vector<std::uint32_t> goals_;
+  std::optional<double> timeout_;
+  std::size_t plan_nodes_ = 0;  // nodes of the last plan's predecessor array
+  NavigationState nav_;
+  DeviceArray nav_buf_;  // the NavMsg between frames (the waypoint kernel writes into it)
+  NavMsg msg_;           // host side of nav_buf_ while it is written
+};
+
 class MapOpenCl final : public BlockImpl {
  public:
   explicit MapOpenCl(const Config& c) : c_(c) {}
@@ -227,14 +367,15 @@ class MapOpenCl final : public BlockImpl {
 };
 }  // namespace
 
-bool has_opencl_block(const std::string& id) { return id == "FB1" || id == "FB2" || id == "FB3" || id == "FB5"; }
+bool has_opencl_block(const std::string& id) { return id == "FB1" || id == "FB2" || id == "FB3" || id == "FB4" || id == "FB5"; }
 
 std::unique_ptr<BlockImpl> make_opencl_block(const std::string& id, const Config& c) {
   if (id == "FB1") return std::make_unique<LocalViewOpenCl>(c);
   if (id == "FB2") return std::make_unique<ViewCellsOpenCl>(c);
   if (id == "FB3") return std::make_unique<PoseCellsOpenCl>(c);
+  if (id == "FB4") return std::make_unique<MapUpdateOpenCl>(c);
   if (id == "FB5") return std::make_unique<MapOpenCl>(c);
-  throw InputError("mapping: " + id, "unit kind \"opencl\"", "cpu (only FB1, FB2, FB3 and FB5 have opencl implementations)");
+  throw InputError("mapping: " + id, "unit kind \"opencl\"", "cpu (only FB1 ... FB5 have opencl implementations)");
 }
 
 #else

@@ -1,5 +1,5 @@
 #pragma once
-// RatSLAM's `opencl` block implementations (issue 8): FB1, FB2, FB3 and FB5 on an OpenCL unit,
+// RatSLAM's `opencl` block implementations (issue 8): FB1 ... FB5 on an OpenCL unit,
 // over the engines of device_blocks.hpp. Kernels are built and every kernel is run once on dummy
 // data in prepare(), before the first (timed) frame; device time from profiling events is
 // reported per block beside the host wall time.

@@ -4,15 +4,19 @@
 // <kernel>_dev_ms and <kernel>_wall_ms. On POCL (every development and CI machine here) the
 // "device" is the same CPU, so these figures measure correctness overhead and launch cost, not
 // GPU speed; select a real GPU with the platform file's unit "device" (harness/units/opencl.hpp).
-// Input: the shared KITTI sample's stereo pair when present, else a rendered street at 1241x376.
+// Input: the shared KITTI sample's stereo pair when present, else a rendered street at 1241x376;
+// Map processing: a drifting loop of 100 or 1000 keyframes.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "algorithms/hoofr/matching.hpp"
 #include "algorithms/hoofr/pair_table.hpp"
+#include "algorithms/hoofr/pose_graph.hpp"
 #include "algorithms/hoofr/records.hpp"
 #include "algorithms/hoofr/vocabulary.hpp"
 #include "harness/data/synth/generate.hpp"
@@ -213,6 +217,85 @@ void BM_Cpu_VocabularyScore(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(voc.transform(in.l.descriptors));
 }
 BENCHMARK(BM_Cpu_VocabularyScore)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Map processing (OclPoseGraph) on a drifting circular loop of N keyframes with one loop edge:
+// per iteration the drifted poses are set, the pose graph optimised (device conversions around
+// the host's Ceres solve) and its residuals evaluated on the device. Counters: pg_params_*,
+// pg_poses_* and pg_residuals_* (the kernels), optimise_ms (device conversions, transfers and
+// the host's Ceres solve).
+struct PoseGraphInput {
+  std::vector<Eigen::Isometry3d> est;
+  std::vector<PoseGraphEdge> edges;
+};
+PoseGraphInput pose_graph_input(int n) {
+  PoseGraphInput g;
+  std::vector<Eigen::Isometry3d> truth;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / n;
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.translation() = Eigen::Vector3d(0.3 * n * std::cos(a), 0.0, 0.3 * n * std::sin(a));
+    p.linear() = Eigen::AngleAxisd(-a, Eigen::Vector3d::UnitY()).toRotationMatrix();
+    truth.push_back(p);
+  }
+  const Eigen::Isometry3d bias(Eigen::AngleAxisd(0.004, Eigen::Vector3d::UnitY()));
+  g.est.push_back(truth[0]);
+  for (int i = 1; i < n; ++i) {
+    const Eigen::Isometry3d z = truth[std::size_t(i - 1)].inverse() * truth[std::size_t(i)];
+    g.edges.push_back({i - 1, i, z, 1.0, false});
+    g.est.push_back(g.est.back() * z * bias);
+  }
+  g.edges.push_back({0, n - 1, truth[0].inverse() * truth[std::size_t(n - 1)], 1.0, true});
+  return g;
+}
+
+void BM_Ocl_MapProcessing(benchmark::State& state) {
+  ENV_OR_SKIP();
+  if (!e->k->fp64()) {
+    state.SkipWithError("device without cl_khr_fp64");
+    return;
+  }
+  const PoseGraphInput in = pose_graph_input(int(state.range(0)));
+  hoofr::ocl::warm_up_pose_graph(*e->k);
+  e->k->collect();
+  std::map<std::string, double> sums;
+  for (auto _ : state) {
+    // Building the resident graph (one small write a keyframe, spread over the run in the
+    // block) is not timed.
+    state.PauseTiming();
+    hoofr::ocl::OclPoseGraph g(*e->k);
+    for (std::size_t i = 0; i < in.est.size(); ++i) g.set_vertex(int(i), in.est[i]);
+    for (const auto& ed : in.edges) g.add_edge(ed);
+    e->k->collect();
+    state.ResumeTiming();
+    const auto t0 = std::chrono::steady_clock::now();
+    const PoseGraphSummary s = g.optimise(PoseGraphOptions{});
+    sums["optimise_ms"] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(g.residuals(PoseGraphOptions{}));
+    accumulate(e->k->collect(), sums);
+  }
+  report(state, sums);
+  state.counters["keyframes"] = double(in.est.size());
+}
+BENCHMARK(BM_Ocl_MapProcessing)->Arg(100)->Arg(1000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The cpu block's work on the same graph: optimise_pose_graph (conversions and Ceres) and the
+// residuals of every edge (edge_residual).
+void BM_Cpu_MapProcessing(benchmark::State& state) {
+  const PoseGraphInput in = pose_graph_input(int(state.range(0)));
+  double res_ms = 0;
+  for (auto _ : state) {
+    std::vector<Eigen::Isometry3d> p = in.est;
+    benchmark::DoNotOptimize(optimise_pose_graph(p, in.edges));
+    const auto t0 = std::chrono::steady_clock::now();
+    double c = 0;
+    for (const auto& ed : in.edges) c += edge_residual(p[std::size_t(ed.i)], p[std::size_t(ed.j)], ed.z).squaredNorm();
+    benchmark::DoNotOptimize(c);
+    res_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  state.counters["residuals_ms"] = benchmark::Counter(res_ms, benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_Cpu_MapProcessing)->Arg(100)->Arg(1000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 #endif

@@ -1,5 +1,7 @@
 #include "algorithms/hoofr/pose_graph.hpp"
 
+#include <stdexcept>
+
 #include <ceres/ceres.h>
 
 #include "harness/util/error.hpp"
@@ -43,14 +45,27 @@ Eigen::Matrix<double, 6, 1> edge_residual(const Eigen::Isometry3d& ti, const Eig
 
 PoseGraphSummary optimise_pose_graph(std::vector<Eigen::Isometry3d>& poses, const std::vector<PoseGraphEdge>& edges,
                                      const PoseGraphOptions& opts) {
-  PoseGraphSummary out;
-  const int n = int(poses.size());
   std::vector<Eigen::Vector3d> t(poses.size());
   std::vector<Eigen::Quaterniond> q(poses.size());
   for (std::size_t i = 0; i < poses.size(); ++i) {
     t[i] = poses[i].translation();
     q[i] = Eigen::Quaterniond(poses[i].rotation()).normalized();
   }
+  const PoseGraphSummary out = solve_pose_graph(t, q, edges, opts);
+  if (out.message == "no edges") return out;  // poses untouched
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    poses[i] = Eigen::Isometry3d::Identity();
+    poses[i].linear() = q[i].normalized().toRotationMatrix();
+    poses[i].translation() = t[i];
+  }
+  return out;
+}
+
+PoseGraphSummary solve_pose_graph(std::vector<Eigen::Vector3d>& t, std::vector<Eigen::Quaterniond>& q, const std::vector<PoseGraphEdge>& edges,
+                                  const PoseGraphOptions& opts) {
+  PoseGraphSummary out;
+  if (t.size() != q.size()) throw std::logic_error("solve_pose_graph: translations and quaternions differ in number");
+  const int n = int(t.size());
   ceres::Problem problem;
   for (const PoseGraphEdge& e : edges) {
     if (e.i < 0 || e.j < 0 || e.i >= n || e.j >= n)
@@ -61,7 +76,7 @@ PoseGraphSummary optimise_pose_graph(std::vector<Eigen::Isometry3d>& poses, cons
     problem.AddResidualBlock(cost, loss, t[std::size_t(e.i)].data(), q[std::size_t(e.i)].coeffs().data(), t[std::size_t(e.j)].data(),
                              q[std::size_t(e.j)].coeffs().data());
   }
-  for (std::size_t i = 0; i < poses.size(); ++i)
+  for (std::size_t i = 0; i < q.size(); ++i)
     if (problem.HasParameterBlock(q[i].coeffs().data())) problem.SetManifold(q[i].coeffs().data(), new ceres::EigenQuaternionManifold);
   if (n > 0 && problem.HasParameterBlock(t[0].data())) {
     problem.SetParameterBlockConstant(t[0].data());
@@ -84,11 +99,6 @@ PoseGraphSummary optimise_pose_graph(std::vector<Eigen::Isometry3d>& poses, cons
   out.iterations = int(sum.iterations.size());
   out.converged = sum.termination_type == ceres::CONVERGENCE;
   out.message = sum.message;
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    poses[i] = Eigen::Isometry3d::Identity();
-    poses[i].linear() = q[i].normalized().toRotationMatrix();
-    poses[i].translation() = t[i];
-  }
   return out;
 }
 

@@ -36,4 +36,10 @@ Eigen::Matrix<double, 6, 1> edge_residual(const Eigen::Isometry3d& ti, const Eig
 PoseGraphSummary optimise_pose_graph(std::vector<Eigen::Isometry3d>& poses, const std::vector<PoseGraphEdge>& edges,
                                      const PoseGraphOptions& opts = {});
 
+// The Ceres solve alone, on its parameters (translation and unit quaternion per vertex, updated in
+// place): optimise_pose_graph is pose -> (t, q), this, (t, q) -> pose. Units that do the two
+// conversions themselves call it (the opencl Map processing block, which converts on its device).
+PoseGraphSummary solve_pose_graph(std::vector<Eigen::Vector3d>& t, std::vector<Eigen::Quaterniond>& q, const std::vector<PoseGraphEdge>& edges,
+                                  const PoseGraphOptions& opts = {});
+
 }  // namespace adequa::hoofr

@@ -310,10 +310,12 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
                     .activation = kf_rate});
   graph_.add_block({.id = "map_processing",
                     .group = "Map processing",
-                    .kinds = {"cpu"},
+                    // opencl: keyframe poses resident on the device, converted to and from
+                    // Ceres's parameters there; the Ceres solve itself stays on the host.
+                    .kinds = {"cpu", "opencl"},
                     .inputs = {{"keyframe", "keyframe"}, {"loop", "loop"}},
                     .outputs = {{"correction", "poses"}},
-                    .functions = {"adequa::hoofr::optimise_pose_graph"},
+                    .functions = {"adequa::hoofr::optimise_pose_graph", "adequa::hoofr::solve_pose_graph"},
                     .activation = kf_rate});
   graph_.add_block({.id = "sink",
                     .group = "Sink",
@@ -347,7 +349,8 @@ void HoofrSlam::begin_run(int) { *log_ = RunLog{}; }
 std::unique_ptr<BlockImpl> HoofrSlam::make_block(const BlockSpec& b, Unit& unit) {
   if (unit.kind() == "opencl") {
 #ifdef ADEQUA_HAVE_OPENCL
-    // Extraction, Mapping and Loop detection (algorithms/hoofr/opencl/); the others have none.
+    // Extraction, Mapping, Loop detection and Map processing (algorithms/hoofr/opencl/); Source
+    // and Sink have none.
     ocl::OclConfig c{&opts_, cam_, pairs_, vocabulary_,
                      opts_.vocabulary.empty() ? default_vocabulary_path() : std::filesystem::path(opts_.vocabulary)};
     if (auto impl = ocl::make_block(b, c)) return impl;
@@ -368,7 +371,8 @@ std::unique_ptr<BlockImpl> HoofrSlam::make_block(const BlockSpec& b, Unit& unit)
 std::optional<Mapping> HoofrSlam::accel_mapping(const Platform& p) const {
   // Table VI of the founding paper moves Mapping and Loop detection to the GPU (47 % faster
   // each); Extraction keeps its CPU time (8.6 ms in every column), and Map processing, a
-  // sequential pose-graph optimisation, has no GPU implementation here.
+  // sequential pose-graph optimisation, stays on the CPU as in the paper (its opencl kind moves
+  // only the conversions around the host's Ceres solve to the device).
   const UnitSpec* acc = p.first_of_kind("opencl");
   const UnitSpec* cpu = p.first_of_kind("cpu");
   if (!acc || !cpu) return std::nullopt;

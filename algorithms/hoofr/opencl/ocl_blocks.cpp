@@ -1,4 +1,6 @@
 // HOOFR-SLAM's opencl blocks. Extraction runs on the device except its two cuts (ocl_hoofr.hpp).
+// Map processing keeps the keyframe poses on the device and converts them there around the
+// host's Ceres solve (OclPoseGraph).
 // Mapping and Loop detection are partly sequential: their data-parallel searches (stereo
 // matching, grid-restricted and brute-force Hamming matching, vocabulary words) run as kernels on
 // the inputs that already sit on the device; prediction, PnP-RANSAC, the keyframe decision, the
@@ -232,6 +234,51 @@ class LoopBlock final : public BlockImpl {
   std::unique_ptr<LoopDetector> det_;
 };
 
+// Map processing on the device (hoofr.md §3.7): the pose graph's vertices (keyframe poses) stay
+// on the device as the correction records; after a loop the device converts them to Ceres's
+// parameters, the host runs the Ceres solve (sequential: it stays on the host, the founding paper
+// kept all of Map processing on the CPU), and the device writes the corrected keyframe poses,
+// copied device to device into the correction port. The result equals the cpu block's bit for
+// bit (OclPoseGraph). Keyframe and loop records are read back for their headers (ids, odometry,
+// loop measurement): the edges are host data for Ceres.
+class MapProcessingBlock final : public BlockImpl {
+ public:
+  explicit MapProcessingBlock(PoseGraphOptions o) : o_(o) {}
+  void prepare(BlockContext& ctx) override {
+    k_ = std::make_unique<Kernels>(ocl_unit(ctx));
+    warm_up_pose_graph(*k_);
+    g_ = std::make_unique<OclPoseGraph>(*k_);
+    k_->collect();
+  }
+  void process(BlockContext& ctx) override {
+    const auto kb = read_input(*k_, ctx.input("keyframe"));
+    if (!kb.empty()) {
+      const KeyFrame kf = unpack_keyframe(kb);
+      g_->set_vertex(kf.id, kf.pose);
+      if (kf.previous >= 0) g_->add_edge({kf.previous, kf.id, kf.odometry, 1.0, false});
+    }
+    const auto lb = read_input(*k_, ctx.input("loop"));
+    std::vector<LoopCandidate> loops(lb.size() / sizeof(LoopCandidate));
+    if (!loops.empty()) std::memcpy(loops.data(), lb.data(), loops.size() * sizeof(LoopCandidate));
+    if (loops.empty()) {
+      ctx.output("correction", 0);
+    } else {
+      for (const LoopCandidate& l : loops) g_->add_edge({l.match, l.query, pose_from_array(l.z), 1.0, true});
+      g_->optimise(o_);
+      const std::size_t bytes = std::size_t(g_->vertices()) * sizeof(CorrectedPose);
+      Buffer& out = ctx.output("correction", bytes);
+      adequa::ocl::check(clEnqueueCopyBuffer(k_->queue(), g_->records(), adequa::ocl::mem(out), 0, 0, bytes, 0, nullptr, nullptr),
+                         "clEnqueueCopyBuffer");
+    }
+    ctx.report_device_ns(k_->collect().total_device_ns);
+  }
+
+ private:
+  PoseGraphOptions o_;
+  std::unique_ptr<Kernels> k_;
+  std::unique_ptr<OclPoseGraph> g_;
+};
+
 }  // namespace
 
 std::unique_ptr<BlockImpl> make_block(const BlockSpec& spec, const OclConfig& cfg) {
@@ -243,6 +290,7 @@ std::unique_ptr<BlockImpl> make_block(const BlockSpec& spec, const OclConfig& cf
   }
   if (spec.id == "mapping") return std::make_unique<MappingBlock>(cfg.camera, o.tracking, o.extraction, cfg.pairs);
   if (spec.id == "loop_detection") return std::make_unique<LoopBlock>(cfg);
+  if (spec.id == "map_processing") return std::make_unique<MapProcessingBlock>(o.pose_graph);
   return nullptr;
 }
 

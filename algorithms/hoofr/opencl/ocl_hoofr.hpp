@@ -1,7 +1,7 @@
 #pragma once
 // HOOFR-SLAM on an `opencl` unit (issue 8): device kernels for extraction, stereo and Hamming
-// matching and vocabulary words, the host code that drives them, and the opencl blocks of the
-// graph. Kernels repeat the scalar code's arithmetic, so every mapping computes the same thing.
+// matching, vocabulary words and the pose graph's conversions and residuals, the host code that
+// drives them, and the opencl blocks of the graph. Kernels repeat the scalar code's arithmetic, so every mapping computes the same thing.
 #ifdef ADEQUA_HAVE_OPENCL
 #include <cstdint>
 #include <filesystem>
@@ -15,6 +15,8 @@
 
 #include "algorithms/hoofr/extractor.hpp"
 #include "algorithms/hoofr/matching.hpp"
+#include "algorithms/hoofr/pose_graph.hpp"
+#include "algorithms/hoofr/records.hpp"
 #include "algorithms/hoofr/tracker.hpp"
 #include "algorithms/hoofr/vocabulary.hpp"
 #include "harness/exec/block.hpp"
@@ -150,6 +152,47 @@ class OclVocabulary {
   DevBuf nodes_, d_, out_;
 };
 
+// Map processing's device part (hoofr.md §3.7). The keyframe poses stay on the device between
+// frames as CorrectedPose records, which are also the block's output. After a loop the device
+// turns them into Ceres's parameters (translation, unit quaternion), the host runs the Ceres
+// solve (solve_pose_graph: a sequential sparse Levenberg-Marquardt, kept on the host as the
+// founding paper kept all of Map processing on the CPU), and the device turns the solution back
+// into corrected keyframe poses. Both conversions repeat Eigen's arithmetic (pose_graph.inc), so
+// the poses equal optimise_pose_graph's bit for bit. residuals() evaluates every edge's residual
+// and Ceres's cost on the device (tests and benchmark compare it with Ceres's own figures).
+// Map points are not held here: they follow their keyframe's corrected pose in Mapping
+// (Tracker::apply_correction), which receives these records.
+class OclPoseGraph {
+ public:
+  explicit OclPoseGraph(Kernels& k);
+  // Vertex `id` gets `pose`; vertices below id that were never set get the identity (as the cpu
+  // block's resize does).
+  void set_vertex(int id, const Eigen::Isometry3d& pose);
+  void add_edge(const PoseGraphEdge& e) { edges_.push_back(e); }
+  int vertices() const { return n_; }
+  const std::vector<PoseGraphEdge>& edges() const { return edges_; }
+  // Device -> (t, q) -> host Ceres -> device corrected poses. InputError for an edge naming a
+  // missing vertex (as optimise_pose_graph).
+  PoseGraphSummary optimise(const PoseGraphOptions& o);
+  // The n vertex records on the device (n * sizeof(CorrectedPose) bytes).
+  cl_mem records() const { return rec_->get(); }
+  std::vector<CorrectedPose> read_records();
+  // Per edge the 6 residuals of edge_residual (times sqrt(weight)) and rho(|r|^2); returns
+  // Ceres's cost 1/2 sum rho with the current poses.
+  double residuals(const PoseGraphOptions& o, std::vector<double>* per_edge = nullptr);
+
+ private:
+  void reserve(int n);
+  void to_params();
+  Kernels& k_;
+  int n_ = 0, cap_ = 0;
+  std::vector<PoseGraphEdge> edges_;
+  std::unique_ptr<DevBuf> rec_;  // replaced (contents copied) when it grows
+  DevBuf tq_, edges_dev_, res_;
+};
+// Runs the pose-graph kernels once (a three-keyframe loop), before the first timed frame.
+void warm_up_pose_graph(Kernels& k);
+
 // Runs each kernel once on small inputs so that the runtime's lazy compilation happens before
 // the first timed frame (hoofr.md §7).
 void warm_up(Kernels& k, const ExtractorOptions& eo, const std::vector<int>& pairs);
@@ -162,8 +205,8 @@ struct OclConfig {
   std::shared_ptr<const Vocabulary> vocabulary;  // null: no loop detection
   std::filesystem::path vocabulary_file;
 };
-// The opencl implementation of extract_left/right, mapping or loop_detection; nullptr for other
-// blocks.
+// The opencl implementation of extract_left/right, mapping, loop_detection or map_processing;
+// nullptr for other blocks.
 std::unique_ptr<BlockImpl> make_block(const BlockSpec& spec, const OclConfig& cfg);
 
 }  // namespace adequa::hoofr::ocl

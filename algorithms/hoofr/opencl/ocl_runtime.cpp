@@ -12,6 +12,9 @@ const std::string& kernel_source() {
                                ) +
                                std::string(
 #include "algorithms/hoofr/opencl/kernels.inc"
+                                   ) +
+                               std::string(
+#include "algorithms/hoofr/opencl/pose_graph.inc"
                                );
   return s;
 }

@@ -1,6 +1,7 @@
 // adequa reproduce — the paper's study from one command (harness/report/reproduce.hpp).
 //   adequa reproduce [--scenario S] [--quick] [--runs N --frames N] [--out DIR] [--resume] [--json]
 //   adequa reproduce --paper [--out DIR] [--json]
+// Every invocation into OUT is logged in OUT/reproduce_log.json (report.md lists them all).
 #include <cstdio>
 #include <filesystem>
 
@@ -92,7 +93,7 @@ void register_reproduce(CLI::App& app) {
   c->add_option("--valgrind", a->valgrind, "The valgrind program (default: valgrind on PATH)");
   c->add_flag("--resume", a->resume, "Keep complete results in --out and continue interrupted runs");
   c->add_flag("--paper", a->paper, "Only the paper's own tables (recomputed) and the partitioner on its platforms");
-  c->add_flag("--quiet", a->quiet, "No progress bars");
+  c->add_flag("--quiet", a->quiet, "No progress line (on a terminal it shows the step, run k/n and the time left overall)");
   c->add_flag("--json", a->json, "Print the reproduction summary as JSON");
   c->callback([a] { run(*a); });
 }

@@ -247,34 +247,4 @@ Cell block_time_cell(const RunFolder& f, const std::vector<std::string>& blocks)
 Cell frame_time_cell(const RunFolder& f) { return cell_from(f, {}, true, true); }
 Cell block_invocation_cell(const RunFolder& f, const std::string& block) { return cell_from(f, {block}, false, false); }
 
-json unit_load_series(const RunFolder& f, int run, double window_ms) {
-  json out = json::object();
-  std::int64_t t0 = -1, t1 = 0;
-  for (const auto& r : f.rows)
-    if (r.run == run) {
-      if (t0 < 0 || r.start_ns < t0) t0 = r.start_ns;
-      t1 = std::max(t1, r.end_ns);
-    }
-  if (t0 < 0) return out;
-  const double w_ns = window_ms * 1e6;
-  std::size_t nwin = std::size_t(std::ceil(double(t1 - t0) / w_ns)) + 1;
-  std::map<std::string, std::vector<double>> busy;
-  for (const auto& r : f.rows) {
-    if (r.run != run || r.transfer()) continue;
-    auto& b = busy[r.unit];
-    if (b.empty()) b.assign(nwin, 0.0);
-    double s = double(r.start_ns - t0), e = double(r.end_ns - t0);
-    for (std::size_t k = std::size_t(s / w_ns); k < nwin && double(k) * w_ns < e; ++k) {
-      double lo = std::max(s, double(k) * w_ns), hi = std::min(e, double(k + 1) * w_ns);
-      if (hi > lo) b[k] += hi - lo;
-    }
-  }
-  for (const auto& [unit, b] : busy) {
-    json pts = json::array();
-    for (std::size_t k = 0; k < nwin; ++k) pts.push_back({(double(k) + 0.5) * window_ms * 1e-3, 100.0 * b[k] / w_ns});
-    out[unit] = pts;
-  }
-  return out;
-}
-
 }  // namespace adequa::report

@@ -87,8 +87,4 @@ double acceleration_pct(double t_accel, double t_base);
 // Mean of the run means, sample std of the run means.
 std::pair<double, double> mean_std(const std::vector<double>& xs);
 
-// Busy share of each unit over the run in windows of `window_ms` (CPU load, Figs. 8–9, from the
-// records): {"unit": [[t_s, busy %], ...]} for one run.
-json unit_load_series(const RunFolder& f, int run, double window_ms);
-
 }  // namespace adequa::report

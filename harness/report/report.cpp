@@ -8,7 +8,9 @@
 
 #include "harness/graph/graph.hpp"
 #include "harness/model/mapping.hpp"
+#include "harness/report/cpu_load.hpp"
 #include "harness/report/internal.hpp"
+#include "harness/report/reproduce_log.hpp"
 #include "harness/report/reproduce.hpp"
 #include "harness/report/tables.hpp"
 #include "harness/util/error.hpp"
@@ -194,7 +196,12 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
   md += "Paper: \"Workload Partitioning of a Bio-inspired Simultaneous Localization and Mapping Algorithm on an Embedded "
         "Architecture\" (published values: `profiles/paper/`, `../shared/design/paper-tables.md`).\n\n";
   md += "## How this was made\n\n";
-  md += "```sh\n" + context.value("command", std::string("adequa reproduce")) + "\n```\n\n";
+  // Every invocation into this folder (a full protocol is often interrupted and resumed); without
+  // a log (folders made by hand or by an older version) only the last command is known.
+  const json log = load_reproduce_log(out);
+  const std::string log_md = log_markdown(log);
+  if (log_md.empty()) md += "```sh\n" + context.value("command", std::string("adequa reproduce")) + "\n```\n\n";
+  else md += log_md;
   const json& proto = context.value("protocol", json::object());
   md += fmt::format("- protocol: {} runs × {} frames (+{} warm-up frames per run), {} model{}; the paper: 20 runs over at least 1000 timestamps\n",
                     proto.value("runs", 0), proto.value("frames", 0), proto.value("warmup", 0), proto.value("model", std::string("sync")),
@@ -204,10 +211,10 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
   md += "\n";
   if (context.contains("machine")) md += "- machine: " + context["machine"].value("cpu", std::string("?")) + ", " + std::to_string(context["machine"].value("cores", 0)) + " hardware threads, " + context["machine"].value("system", std::string("")) + "\n";
   md += "- plan: `" + context.value("plan", std::string("")) + "` (studies, table layouts, paper values)\n";
-  if (context.contains("wall_s")) md += fmt::format("- wall time of this command: {:.1f} s\n", context["wall_s"].get<double>());
+  if (context.contains("wall_s")) md += fmt::format("- wall time of the last command: {:.1f} s\n", context["wall_s"].get<double>());
   if (context.value("interrupted", false))
     md += "- **interrupted**: the tables below hold only what completed; `--resume` continues the missing and partial runs\n";
-  if (context.contains("steps") && !context["steps"].empty()) {
+  if (log_md.empty() && context.contains("steps") && !context["steps"].empty()) {
     md += "\n| step | status | wall s |\n|---|---|---:|\n";
     for (const auto& s : context["steps"]) md += fmt::format("| {} | {} | {:.1f} |\n", s["step"].get<std::string>(), s["status"].get<std::string>(), s["wall_s"].get<double>());
   }
@@ -388,14 +395,17 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       for (const auto& [mode, f] : folders) {
         if (!f.usable()) continue;
         Cell tot = block_time_cell(f, all_blocks);
-        fig["frames"].push_back({{"label", mode}, {"ms", tot.mean}, {"std", tot.std}});
+        fig["frames"].push_back({{"label", mode}, {"ms", tot.mean}, {"std", tot.std}, {"source", tot.source}});
         if (mode == "cpu") continue;
-        json vals = json::array();
+        json vals = json::array(), sources = json::array();
         for (const auto& r : rows) {
           Cell a = block_time_cell(f, r.blocks), b = block_time_cell(cpu_it->second, r.blocks);
-          vals.push_back(a.available && b.available ? json(acceleration_pct(a.mean, b.mean)) : json(nullptr));
+          bool ok = a.available && b.available;
+          vals.push_back(ok ? json(acceleration_pct(a.mean, b.mean)) : json(nullptr));
+          // Each bar names the records of both times it divides (traceable like the tables' cells).
+          sources.push_back(ok ? json{{"of", a.source}, {"of_ms", a.mean}, {"vs", b.source}, {"vs_ms", b.mean}} : json(nullptr));
         }
-        fig["series"].push_back({{"label", mode + " vs cpu (ours)"}, {"values", vals}});
+        fig["series"].push_back({{"label", mode + " vs cpu (ours)"}, {"values", vals}, {"sources", sources}});
       }
       for (const TableSpec& ts : plan.tables) {
         if (ts.study != st.id) continue;
@@ -416,7 +426,8 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       bool ok = run_plot("fig7", fig, png);
       md += ok ? "![Fig. 7](figures/fig7-" + slug(st.id) + ".png)\n\n" : "The plot could not be drawn (python3/matplotlib missing); data: `figures/fig7-" + slug(st.id) + ".json`.\n\n";
       md += "Our bars: acceleration % of each mapping against our single-core CPU run; the paper's bars (hatched) are its CPU-GPU "
-            "against its multi-core CPU (the paper's Fig. 7 compares the same two of its columns). Data: `figures/fig7-" + slug(st.id) + ".json`.\n\n";
+            "against its multi-core CPU (the paper's Fig. 7 compares the same two of its columns). Data: `figures/fig7-" + slug(st.id) + ".json` "
+            "(each of our bars with the records, runs and blocks of both times it comes from; the paper's from `profiles/paper/`).\n\n";
     }
 
     // ---- Growth ----
@@ -451,7 +462,9 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
           xlabel = "frame";
         }
         auto xof = [&](std::int64_t fr) { return xlabel == "frame" ? double(fr) : value_at(xs, fr); };
-        json gj = {{"title", st.title + ": per-frame time (" + gmode + ", run " + std::to_string(run) + ")"}, {"xlabel", xlabel}, {"ylabel", "ms per frame"}, {"series", json::array()}};
+        json gj = {{"title", st.title + ": per-frame time (" + gmode + ", run " + std::to_string(run) + ")"}, {"xlabel", xlabel}, {"ylabel", "ms per frame"}, {"series", json::array()},
+                   {"source", {{"records", f.rel + "/records.csv"}, {"run", run}, {"y", "per frame, the block's summed time (ms) in that run"},
+                               {"x", xlabel == "frame" ? std::string("frame index") : f.rel + "/" + st.growth->file}}}};
         for (const auto& [b, m] : per_block) {
           json x = json::array(), y = json::array();
           for (const auto& [fr, v] : m) x.push_back(xof(fr)), y.push_back(v);
@@ -483,14 +496,60 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
     // ---- CPU load (Figs. 8–9) and power ----
     md += "## CPU load over the run (the paper's Figs. 8–9)\n\n";
     {
-      json lj = {{"title", st.title + ": CPU load"}, {"series", json::array()}};
       unsigned hw = context.contains("machine") ? context["machine"].value("cores", 1u) : 1u;
-      std::string tab = "| mapping | process CPU load, mean % of " + std::to_string(hw) + " hardware threads | unit busy % (from records) |\n|---|---:|---|\n";
+      std::string figs, tab = "| mapping | load per core, mean % (`cpu_load.csv`) | process CPU load, mean % of " + std::to_string(hw) +
+                              " hardware threads | unit busy % (from records) |\n|---|---|---:|---|\n";
       std::string power = "| mapping | source | mean W | mJ per frame |\n|---|---|---:|---:|\n";
-      bool any_load = false;
+      // One figure for the study, one panel per mapping, one line per core in each panel (one
+      // python start instead of one per mapping).
+      const std::string fig_base = "cpu-load-" + slug(st.id);
+      json lj = {{"title", st.title + ": CPU load per core (/proc/stat, whole machine)"}, {"panels", json::array()}};
       for (const auto& [mode, f] : folders) {
         if (!f.usable()) continue;
         int run = f.complete_runs.back();
+        // Per core: the samples of the last complete run that has any, one line per core.
+        std::string per_core = "—";
+        {
+          const std::string rel_csv = f.rel + "/cpu_load.csv";
+          std::string why;
+          if (fs::exists(f.dir / "cpu_load.json")) {
+            json cj = load_json_file(f.dir / "cpu_load.json");
+            if (!cj.value("available", true)) why = "/proc/stat could not be read while the runs ran (" + cj.value("reason", std::string("?")) + ")";
+          }
+          std::vector<CpuLoadRow> rows_cl;
+          if (why.empty() && fs::exists(f.dir / "cpu_load.csv")) rows_cl = parse_cpu_load_csv(read_text_file(f.dir / "cpu_load.csv"), (f.dir / "cpu_load.csv").string());
+          else if (why.empty()) why = "no `" + rel_csv + "` (the folder was made without the per-core sampler)";
+          int load_run = -1;
+          for (int r : f.complete_runs)
+            for (const auto& x : rows_cl)
+              if (x.run == r) load_run = r;
+          if (why.empty() && load_run < 0) why = "`" + rel_csv + "` has no sample of a complete run (runs shorter than one tick of the counters)";
+          if (!why.empty()) {
+            figs += "- **" + mode + "**: per-core load not recorded: " + why + "; no panel drawn.\n";
+          } else {
+            std::map<std::string, std::pair<json, json>> by_cpu;
+            std::map<std::string, std::pair<double, int>> mean;
+            for (const auto& x : rows_cl) {
+              if (x.run != load_run) continue;
+              by_cpu[x.cpu].first.push_back(x.time_s);
+              by_cpu[x.cpu].second.push_back(x.busy_pct);
+              mean[x.cpu].first += x.busy_pct;
+              mean[x.cpu].second += 1;
+            }
+            json panel = {{"title", mode + " (run " + std::to_string(load_run) + ")"}, {"mode", mode},
+                          {"source", fmt::format("{} run {}", rel_csv, load_run)}, {"records", rel_csv}, {"run", load_run}, {"series", json::array()}};
+            per_core.clear();
+            for (const auto& [cpu, ty] : by_cpu) {
+              panel["series"].push_back({{"label", cpu}, {"t", ty.first}, {"y", ty.second}});
+              per_core += fmt::format("{}{} {:.1f}", per_core.empty() ? "" : ", ", cpu, mean[cpu].first / std::max(1, mean[cpu].second));
+            }
+            per_core += fmt::format(" (run {})", load_run);
+            lj["panels"].push_back(panel);
+            figs += fmt::format("- **{}**: panel from `{}`, run {}, {} sample(s) per core.\n", mode, rel_csv, load_run,
+                                by_cpu.empty() ? 0 : by_cpu.begin()->second.first.size());
+          }
+        }
+        // Process CPU time over wall time (the whole process, all threads), last complete run.
         fs::path lf = f.dir / "cpu_load" / ("run-" + std::to_string(run) + ".csv");
         double mean_load = NAN;
         if (fs::exists(lf)) {
@@ -505,20 +564,9 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
             if (c1 == std::string::npos || c2 == c1) continue;
             pts.push_back({std::stod(line.substr(c1 + 1, c2 - c1 - 1)) * 1e-9, std::stod(line.substr(c2 + 1)) * 1e-9});
           }
-          json t = json::array(), y = json::array();
-          const std::size_t step = std::max<std::size_t>(1, pts.size() / 100);
-          for (std::size_t i = step; i < pts.size(); i += step) {
-            double dw = pts[i].first - pts[i - step].first, dc = pts[i].second - pts[i - step].second;
-            if (dw <= 0) continue;
-            t.push_back(pts[i].first - pts.front().first);
-            y.push_back(100.0 * dc / dw / double(std::max(1u, hw)));
-          }
           if (pts.size() > 1 && pts.back().first > pts.front().first)
             mean_load = 100.0 * (pts.back().second - pts.front().second) / (pts.back().first - pts.front().first) / double(std::max(1u, hw));
-          lj["series"].push_back({{"label", mode + " (process CPU)"}, {"t", t}, {"y", y}});
-          any_load = true;
         }
-        json busy = unit_load_series(f, run, 250);
         std::string busy_txt;
         double wall_ms = 0;
         {
@@ -531,12 +579,7 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
         for (const auto& r : f.rows)
           if (r.run == run && !r.transfer()) busy_ms[r.unit] += r.ms();
         for (const auto& [u, b] : busy_ms) busy_txt += fmt::format("{} {:.1f} % ", u, wall_ms > 0 ? 100 * b / wall_ms : 0.0);
-        for (auto it2 = busy.begin(); it2 != busy.end(); ++it2) {
-          json t = json::array(), y = json::array();
-          for (const auto& pt : it2.value()) t.push_back(pt[0]), y.push_back(pt[1]);
-          lj["series"].push_back({{"label", mode + ": " + it2.key() + " busy (records)"}, {"t", t}, {"y", y}, {"dashed", true}});
-        }
-        tab += fmt::format("| {} | {} | {} |\n", mode, pct(mean_load), busy_txt);
+        tab += fmt::format("| {} | {} | {} | {} |\n", mode, per_core, pct(mean_load), busy_txt);
         // Power: RAPL when the session could read it, else the platform's power model.
         Cell fc = frame_time_cell(f);
         if (fs::exists(f.dir / "power.json")) {
@@ -558,15 +601,30 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
             power += fmt::format("| {} | not available: no readable powercap/RAPL counters here and the platform file gives no power figures | — | — |\n", mode);
         }
       }
-      if (any_load) {
-        fs::path png = fig_dir / ("cpu-load-" + slug(st.id) + ".png");
-        write_file_atomic(fig_dir / ("cpu-load-" + slug(st.id) + ".json"), dump_pretty(lj));
-        if (run_plot("cpu_load", lj, png)) md += "![CPU load](figures/cpu-load-" + slug(st.id) + ".png)\n\n";
+      bool any_usable = false;
+      for (const auto& [mode, f] : folders) any_usable |= f.usable();
+      if (!any_usable) {
+        md += "Not available: no complete run of any mapping (see Runs above).\n\n## Power\n\nNot available: no complete run of any mapping.\n\n";
+      } else {
+        md += "One panel per mapping, one line per core, as in the paper's Figs. 8–9: the busy share of each core in 100 ms intervals, "
+              "from the per-cpu counters of /proc/stat read by a sampler thread while each run ran (`<mapping>/cpu_load.csv`: run, time_s, cpu, busy_pct; "
+              "how it was sampled: `<mapping>/cpu_load.json`). These counters cover the whole machine, so other processes' load is included; "
+              "the process column below is this run's own share. time_s counts from the run's start, warm-up frames included.\n\n";
+        if (!lj["panels"].empty()) {
+          write_file_atomic(fig_dir / (fig_base + ".json"), dump_pretty(lj));
+          bool ok = run_plot("cpu_load", lj, fig_dir / (fig_base + ".png"));
+          md += ok ? "![CPU load per core, one panel per mapping](figures/" + fig_base + ".png)\n\n"
+                   : "The plot could not be drawn (python3/matplotlib missing). ";
+          md += "Plotted data: `figures/" + fig_base + ".json` (each panel names its file and run).\n\n";
+        } else {
+          md += "No figure: no mapping has per-core samples (see below).\n\n";
+        }
+        md += figs + "\n" + tab +
+              "\nProcess CPU load: CPU time of the whole process over wall time between frames (`<mapping>/cpu_load/run-N.csv`, last complete run), "
+              "100 % = every hardware thread busy; unit busy %: share of the run's span in which a block ran on the unit (records.csv). "
+              "The paper's Figs. 8–9 show its laptop and Jetson; ours is this machine's, so only the shape compares.\n\n";
+        md += "## Power\n\n" + power + "\n";
       }
-      md += tab + "\nProcess CPU load: CPU time of the whole process over wall time between frames (`<mapping>/cpu_load/run-N.csv`, last complete run), "
-                  "100 % = every hardware thread busy; unit busy %: share of the run's span in which a block ran on the unit (records.csv). "
-                  "The paper's Figs. 8–9 plot per-core load on its machines; ours is this machine's.\n\n";
-      md += "## Power\n\n" + power + "\n";
     }
 
     // ---- facts for the discussion ----

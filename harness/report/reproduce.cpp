@@ -16,7 +16,10 @@
 #include "harness/exec/algorithm.hpp"
 #include "harness/exec/session.hpp"
 #include "harness/report/callgrind_profile.hpp"
+#include "harness/report/cpu_load.hpp"
+#include "harness/report/eta.hpp"
 #include "harness/report/internal.hpp"
+#include "harness/report/reproduce_log.hpp"
 #include "harness/units/calibrate.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
@@ -83,11 +86,18 @@ std::optional<std::pair<double, double>> rapl_read() {
   return std::make_pair(e, range);
 }
 
+// Runs before `first_run` were completed by an earlier invocation (--resume).
 json run_mode_session(const Study& st, const std::string& mode, const Mapping& mapping, Algorithm& algo, const Platform& platform,
-                      const fs::path& dir, const ExecOptions& eo, bool resume, const json& inputs) {
+                      const fs::path& dir, const ExecOptions& eo, bool resume, const json& inputs, RunEta& eta, int first_run) {
   CpuLoadSampler sampler(dir / "cpu_load");
+  // Per-core load from /proc/stat beside the records (Figs. 8–9); its thread only reads counters.
+  PerCoreLoadSampler cores(dir, resume);
+  // The pipeline draws its own progress line (step, run k/n, time left overall) instead of the
+  // executor's bar.
+  SessionProgress progress(eta, eta.find(st.id, mode), first_run, eo.runs, eo.warmup + eo.frames, eo.progress);
   SessionOptions so;
   so.exec = eo;
+  so.exec.progress = false;
   so.exec.label = st.id + " " + mode;
   so.name = st.algorithm;
   so.mode = mode;
@@ -96,6 +106,8 @@ json run_mode_session(const Study& st, const std::string& mode, const Mapping& m
   so.inputs = inputs;
   so.out = dir;
   so.extra.push_back(&sampler);
+  so.extra.push_back(&cores);
+  so.extra.push_back(&progress);
   auto e0 = rapl_read();
   auto t0 = std::chrono::steady_clock::now();
   auto power = [&] {
@@ -199,12 +211,49 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
   context["protocol"] = {{"runs", eo.runs}, {"frames", eo.frames}, {"warmup", eo.warmup}, {"model", eo.model}};
   context["machine"] = machine_info();
   context["resume"] = o.resume;
+  if (!o.only.empty()) context["only"] = o.only;
+  ReproduceLog log(out, {{"command", o.command_line}, {"resume", o.resume}, {"quick", o.quick}, {"only", o.only}, {"scenario", o.scenario},
+                         {"protocol", context["protocol"]}});
+  context["log"] = "reproduce_log.json";
+  context["invocation"] = log.index();
   json steps = json::array();
-  auto step_done = [&](const std::string& what, std::chrono::steady_clock::time_point t0, const std::string& status) {
+  // action: "ran" (this invocation did the work) or "reused" (kept from an earlier one).
+  auto step_done = [&](const std::string& what, std::chrono::steady_clock::time_point t0, const std::string& status, const char* action,
+                       json extra = json::object()) {
     double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    steps.push_back({{"step", what}, {"wall_s", s}, {"status", status}});
+    json e = {{"step", what}, {"wall_s", s}, {"status", status}, {"action", action}};
+    e.update(extra);
+    steps.push_back(e);
+    log.step(e);
     say(fmt::format("{}: {} ({:.1f} s)", what, status, s));
   };
+  // Which runs of a mapping folder this invocation ran and which it kept (from its summary.json).
+  auto run_split = [&](const fs::path& dir, int first_run) {
+    json ran = json::array(), kept = json::array();
+    if (fs::exists(dir / "summary.json"))
+      for (const auto& r : load_json_file(dir / "summary.json").value("runs", json::array())) {
+        int k = r.value("run", 0);
+        (k < first_run ? kept : ran).push_back(k);
+      }
+    return json{{"runs_run", ran}, {"runs_kept", kept}};
+  };
+  // The runs still to do, for the time-left estimate (a kept mapping has none).
+  RunEta eta;
+  for (const Study& st : plan.studies) {
+    if (!o.only.empty() && std::find(o.only.begin(), o.only.end(), st.id) == o.only.end()) continue;
+    for (const std::string& mode : st.modes) {
+      int left = eo.runs;
+      const fs::path dir = out / st.id / mode;
+      if (o.resume && fs::exists(dir / "summary.json")) {
+        try {
+          RunFolder rf = read_run_folder(dir, mode, out);
+          if (rf.runs_requested == eo.runs && (rf.status == "complete" || rf.status == "interrupted")) left = eo.runs - int(rf.complete_runs.size());
+        } catch (const std::exception&) {
+        }
+      }
+      eta.add({st.id, mode, left});
+    }
+  }
 
   bool interrupted = false;
   try {
@@ -235,7 +284,9 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
           so.validate();
           synthworld::generate_dataset(so, ddir);
           write_file_atomic(req_file, dump_pretty(req));
-          step_done(st.id + ": dataset", t0, "rendered");
+          step_done(st.id + ": dataset", t0, "rendered", "ran");
+        } else {
+          step_done(st.id + ": dataset", t0, "kept (rendered earlier with the same request)", "reused");
         }
         dataset = ddir.string();
       }
@@ -263,14 +314,14 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
         say(fmt::format("{}: callgrind profile, {} frames", st.id, q.frames));
         try {
           ProfileResult r = profile_under_callgrind(q);
-          step_done(st.id + ": profile", t0, r.reused ? "kept (complete)" : "complete");
+          step_done(st.id + ": profile", t0, r.reused ? "kept (complete)" : "complete", r.reused ? "reused" : "ran");
         } catch (const Interrupted&) {
           throw;
         } catch (const std::exception& e) {
           ensure_writable_dir(q.out);
           json stj = {{"format", "adequa.profile-status/1"}, {"status", "failed"}, {"note", e.what()}};
           write_file_atomic(q.out / "status.json", dump_pretty(stj));
-          step_done(st.id + ": profile", t0, std::string("failed: ") + e.what());
+          step_done(st.id + ": profile", t0, std::string("failed: ") + e.what(), "ran");
         }
       }
 
@@ -279,15 +330,25 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
         check_interrupt();
         const fs::path dir = sdir / mode;
         auto t0 = std::chrono::steady_clock::now();
+        const std::size_t eta_i = eta.find(st.id, mode);
         bool resume_here = false;
+        int first_run = 0;
         if (o.resume && fs::exists(dir)) {
           RunFolder rf = read_run_folder(dir, mode, out);
           if (rf.status == "complete" && rf.runs_requested == eo.runs && rf.summary.value("warmup", -1) == eo.warmup) {
-            step_done(st.id + ": " + mode, t0, "kept (complete)");
+            eta.set_runs(eta_i, 0);
+            step_done(st.id + ": " + mode, t0, "kept (complete)", "reused", {{"runs_kept", rf.complete_runs}});
             continue;
           }
           resume_here = rf.status == "interrupted" && rf.runs_requested == eo.runs;
+          // run_session continues after the leading complete runs.
+          for (const auto& r : rf.runs) {
+            if (r.status != "complete") break;
+            ++first_run;
+          }
+          if (!resume_here) first_run = 0;
         }
+        eta.set_runs(eta_i, eo.runs - first_run);
         if (!resume_here) {
           std::error_code ec;
           fs::remove_all(dir, ec);
@@ -301,7 +362,8 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
             auto m = algo->accel_mapping(platform);
             if (!m) {
               write_run_status(dir, "not available", accel_unavailable_reason(platform));
-              step_done(st.id + ": " + mode, t0, "not available");
+              eta.set_runs(eta_i, 0);
+              step_done(st.id + ": " + mode, t0, "not available", "ran");
               continue;
             }
             mapping = *m;
@@ -326,28 +388,32 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
           }
           mapping.validate(algo->graph(), platform, st.id + " " + mode);
           say(fmt::format("{}: {} — {} runs × {} frames (+{} warm-up)", st.id, mode, eo.runs, eo.frames, eo.warmup));
-          run_mode_session(st, mode, mapping, *algo, platform, dir, eo, resume_here, inputs);
+          run_mode_session(st, mode, mapping, *algo, platform, dir, eo, resume_here, inputs, eta, first_run);
           std::error_code ec;
           fs::remove(dir / "status.json", ec);
-          step_done(st.id + ": " + mode, t0, resume_here ? "complete (resumed)" : "complete");
+          step_done(st.id + ": " + mode, t0, resume_here ? "complete (resumed)" : "complete", "ran", run_split(dir, first_run));
         } catch (const Interrupted&) {
-          step_done(st.id + ": " + mode, t0, "interrupted");
+          step_done(st.id + ": " + mode, t0, "interrupted", "ran", run_split(dir, first_run));
           throw;
         } catch (const std::exception& e) {
           // A mapping that fails is reported with its reason; the other mappings still run.
           write_run_status(dir, "failed", e.what());
-          step_done(st.id + ": " + mode, t0, std::string("failed: ") + e.what());
+          eta.set_runs(eta_i, 0);
+          step_done(st.id + ": " + mode, t0, std::string("failed: ") + e.what(), "ran", run_split(dir, first_run));
         }
       }
     }
   } catch (const Interrupted&) {
     interrupted = true;
     say("interrupted: completed runs are kept; writing the report from them (run again with --resume to continue)");
+  } catch (const std::exception& e) {
+    log.finish("failed", e.what());
+    throw;
   }
   context["steps"] = steps;
   context["interrupted"] = interrupted;
   context["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  if (!o.only.empty()) context["only"] = o.only;
+  log.finish(interrupted ? "interrupted" : "complete");
   ReproduceResult r = write_report(plan, platform, out, context);
   r.interrupted = interrupted;
   if (interrupted) throw Interrupted();

@@ -1,8 +1,9 @@
 #pragma once
 // harness/report — the paper's study redone from one command: profile (callgrind, Table I), run
 // each mapping (single-core, multi-core, CPU+accelerator, the partitioner's), and print Tables
-// IV–VII, predicted versus measured, Fig. 7, the growth plot, CPU load and power, from the run
-// records. Algorithms are run by registry name; what runs and how tables are laid out is data
+// IV–VII, predicted versus measured, Fig. 7, the growth plot, CPU load per core (sampled beside
+// the records, cpu_load.hpp) and power, from the run records; every invocation into a results
+// folder is logged (reproduce_log.hpp). Algorithms are run by registry name; what runs and how tables are laid out is data
 // (a plan file, harness/report/plan.hpp, and profiles/paper/), so nothing here knows any SLAM.
 #include <filesystem>
 #include <map>

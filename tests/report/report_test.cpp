@@ -13,6 +13,8 @@
 #include <set>
 
 #include "harness/model/platform.hpp"
+#include "harness/report/cpu_load.hpp"
+#include "harness/report/internal.hpp"
 #include "harness/report/plan.hpp"
 #include "harness/report/records.hpp"
 #include "harness/report/reproduce.hpp"
@@ -215,6 +217,50 @@ TEST(ReportTables, TableSixInThePapersLayoutWithRecomputedPercentages) {
   EXPECT_NE(csv.find("\"multicore/records.csv\""), std::string::npos);
 }
 
+TEST(ReportTables, TableFourInThePapersLayout) {
+  Plan plan = source_plan();
+  const TableSpec& t4 = spec(plan, "Table IV");
+  FakeRun f;
+  f.blocks = {"FB1", "FB2", "FB3", "FB4", "FB5"};
+  fs::path root = tmp_root() / "t4";
+  write_fake(root / "multicore", f, 1.0, "multicore");
+  write_fake(root / "accel", f, 0.25, "accel");
+  std::map<std::string, RunFolder> folders;
+  for (const char* m : {"multicore", "accel"}) folders.emplace(m, read_run_folder(root / m, m, root));
+  folders.emplace("cpu", RunFolder{});
+  folders["cpu"].status = "failed";
+  folders["cpu"].reason = "it broke";
+  adequa::Profile paper = adequa::Profile::load(plan.resolve(t4.paper_profile).string());
+  BuiltTable bt = build_table(t4, folders, &paper);
+  // The paper's rows FB1..FB5 with their groups, then the total; its columns multi-core CPU and
+  // CPU-GPU first, then the acceleration %.
+  ASSERT_EQ(bt.rows.size(), 6u);
+  const char* groups[] = {"Local view", "Pose cells", "Pose cells", "Experience map", "Experience map"};
+  for (std::size_t i = 0; i < 5; ++i) {
+    EXPECT_EQ(bt.rows[i].spec.label, "FB" + std::to_string(i + 1));
+    EXPECT_EQ(bt.rows[i].spec.group, groups[i]);
+    EXPECT_NEAR(bt.rows[i].ours[0].mean, expected_cell(f, {i}, 1.0), 1e-6);
+    EXPECT_NEAR(bt.rows[i].ours[1].mean, expected_cell(f, {i}, 0.25), 1e-6);
+    ASSERT_TRUE(bt.rows[i].ours_acc[0].available);
+    EXPECT_NEAR(bt.rows[i].ours_acc[0].pct, 75.0, 1e-6);  // (1 − 0.25) × 100
+  }
+  EXPECT_TRUE(bt.rows[5].is_total);
+  EXPECT_NEAR(bt.rows[5].ours[0].mean, expected_cell(f, {0, 1, 2, 3, 4}, 1.0), 1e-6);
+  EXPECT_DOUBLE_EQ(*bt.rows[0].paper[0], 183.17);
+  EXPECT_DOUBLE_EQ(*bt.rows[0].paper[1], 31.93);
+  EXPECT_NEAR(*bt.rows[0].paper_acc[0], 82.57, 0.005);
+  EXPECT_EQ(bt.spec.columns[0].label, "multi-core CPU");
+  EXPECT_EQ(bt.spec.columns[1].label, "CPU-accelerator");
+  // The failed single-core column is said, with its reason, not filled.
+  EXPECT_FALSE(bt.rows[0].ours[2].available);
+  EXPECT_NE(bt.column_status[2].find("it broke"), std::string::npos) << bt.column_status[2];
+  std::string md = table_markdown(bt);
+  EXPECT_NE(md.find("| group | block | multi-core CPU (ours, ms) | multi-core CPU (paper, ms) | CPU-accelerator (ours, ms) | CPU-accelerator (paper, ms)"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| Local view | FB1 |"), std::string::npos) << md;
+}
+
 TEST(ReportTables, PaperTablesFlagTheirOwnInconsistencies) {
   Plan plan = source_plan();
   const TableSpec& t7 = spec(plan, "Table VII");
@@ -314,6 +360,92 @@ void check_traceable(const fs::path& out) {
   EXPECT_GT(checked, 0);
 }
 
+// Every number of the figures and of predicted-versus-measured names the records it came from,
+// and recomputing it from them gives the same value.
+void check_figures_traceable(const fs::path& out) {
+  int checked = 0;
+  json fig = adequa::load_json_file(out / "figures" / "fig7-ratslam.json");
+  auto again = [&](const json& src) {
+    fs::path rec = out / src["records"].get<std::string>();
+    RunFolder rf = read_run_folder(rec.parent_path(), rec.parent_path().filename().string(), out);
+    EXPECT_EQ(json(rf.complete_runs), src["runs"]);
+    return block_time_cell(rf, src["blocks"].get<std::vector<std::string>>()).mean;
+  };
+  for (const auto& s : fig["series"]) {
+    if (!s.contains("sources")) continue;
+    for (std::size_t i = 0; i < s["sources"].size(); ++i) {
+      const json& src = s["sources"][i];
+      if (src.is_null()) continue;
+      double of = again(src["of"]), vs = again(src["vs"]);
+      EXPECT_NEAR(of, src["of_ms"].get<double>(), 1e-9);
+      EXPECT_NEAR(vs, src["vs_ms"].get<double>(), 1e-9);
+      EXPECT_NEAR(s["values"][i].get<double>(), acceleration_pct(of, vs), 1e-9);
+      ++checked;
+    }
+  }
+  // Growth: each block's line is its per-frame time in the named run of the named records.
+  {
+    json gj = adequa::load_json_file(out / "figures" / "growth-ratslam.json");
+    fs::path rec = out / gj["source"]["records"].get<std::string>();
+    RunFolder rf = read_run_folder(rec.parent_path(), rec.parent_path().filename().string(), out);
+    int run = gj["source"]["run"].get<int>();
+    for (const auto& s : gj["series"]) {
+      std::map<std::int64_t, double> per_frame;
+      for (const auto& r : rf.rows)
+        if (r.run == run && r.block == s["label"].get<std::string>()) per_frame[r.frame] += r.ms();
+      ASSERT_EQ(per_frame.size(), s["y"].size()) << s["label"];
+      std::size_t i = 0;
+      for (const auto& [fr, v] : per_frame) EXPECT_NEAR(v, s["y"][i++].get<double>(), 1e-9);
+      ++checked;
+    }
+  }
+  // Predicted versus measured: the measured column from its records and runs.
+  std::string csv = adequa::read_text_file(out / "tables" / "predicted-vs-measured-ratslam.csv");
+  std::size_t p = csv.find('\n') + 1;
+  while (p < csv.size()) {
+    std::size_t e = csv.find('\n', p);
+    std::string line = csv.substr(p, e - p);
+    p = e + 1;
+    std::vector<std::string> f;
+    for (std::size_t a = 0, c; (c = line.find(',', a)), true; a = c + 1) {
+      f.push_back(line.substr(a, c == std::string::npos ? std::string::npos : c - a));
+      if (c == std::string::npos) break;
+    }
+    ASSERT_EQ(f.size(), 10u) << line;
+    if (f[4].empty()) continue;
+    fs::path rec = out / f[8];
+    RunFolder rf = read_run_folder(rec.parent_path(), f[0], out);
+    std::string runs_txt = f[9].substr(1, f[9].size() - 2);
+    std::vector<int> runs;
+    for (std::size_t a = 0; a < runs_txt.size();) {
+      std::size_t c = runs_txt.find(' ', a);
+      runs.push_back(std::stoi(runs_txt.substr(a, c - a)));
+      a = c == std::string::npos ? runs_txt.size() : c + 1;
+    }
+    RunFolder sub = subset(rf, runs);
+    Cell c = f[1] == "frame" ? frame_time_cell(sub) : block_invocation_cell(sub, f[1]);
+    ASSERT_TRUE(c.available) << line;
+    EXPECT_NEAR(c.mean, std::stod(f[4]), 1e-5) << line;
+    ++checked;
+  }
+  // CPU load per core: each plotted line is the rows of its run in the named cpu_load.csv.
+  for (const auto& e : fs::directory_iterator(out / "figures")) {
+    std::string name = e.path().filename().string();
+    if (name.rfind("cpu-load-", 0) != 0 || e.path().extension() != ".json") continue;
+    for (const auto& lj : adequa::load_json_file(e.path())["panels"]) {
+      auto rows = parse_cpu_load_csv(adequa::read_text_file(out / lj["records"].get<std::string>()), lj["records"].get<std::string>());
+      for (const auto& s : lj["series"]) {
+        std::vector<double> y;
+        for (const auto& r : rows)
+          if (r.run == lj["run"].get<int>() && r.cpu == s["label"].get<std::string>()) y.push_back(r.busy_pct);
+        EXPECT_EQ(json(y), s["y"]) << name;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 0);
+}
+
 TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
   fs::path out = tmp_root() / "quick";
   Result r = run_adequa("reproduce --quick --runs 2 --frames 6 --warmup 1 --quiet --scenario " + cpu_platform() + " --plan " + tiny_plan(true).string() +
@@ -344,6 +476,20 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
   EXPECT_NE(hf["reason"].get<std::string>().find("dataset"), std::string::npos);
   EXPECT_NE(md.find("| cpu | failed |"), std::string::npos);
   check_traceable(out);
+  check_figures_traceable(out);
+  // CPU load per core: a file per mapping beside its records, one figure per mapping or the reason.
+  for (const char* m : {"cpu", "multicore", "partitioned"}) {
+    fs::path dir = out / "ratslam" / m;
+    json meta = adequa::load_json_file(dir / "cpu_load.json");
+    EXPECT_EQ(meta["format"], "adequa.cpu-load/1");
+    if (meta["available"].get<bool>()) {
+      EXPECT_EQ(adequa::read_text_file(dir / "cpu_load.csv").rfind(kCpuLoadHeader, 0), 0u);
+      parse_cpu_load_csv(adequa::read_text_file(dir / "cpu_load.csv"), "cpu_load.csv");  // well formed
+    }
+    bool drawn = md.find("- **" + std::string(m) + "**: panel from `ratslam/" + m + "/cpu_load.csv`") != std::string::npos;
+    bool said = md.find("- **" + std::string(m) + "**: per-core load not recorded: ") != std::string::npos;
+    EXPECT_TRUE(drawn != said) << m << "\n" << md;
+  }
   if (std::system("python3 -c 'import matplotlib' 2>/dev/null") == 0) {
     EXPECT_TRUE(fs::exists(out / "figures" / "fig7-ratslam.png"));
     EXPECT_TRUE(fs::exists(out / "figures" / "growth-ratslam.png"));
@@ -353,6 +499,8 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
   json s = adequa::load_json_file(cpu / "summary.json");
   s["runs"][1]["status"] = "partial";
   adequa::write_file_atomic(cpu / "summary.json", adequa::dump_pretty(s));
+  adequa::write_file_atomic(out / "ratslam" / "multicore" / "cpu_load.json",
+                            R"({"format": "adequa.cpu-load/1", "available": false, "reason": "/proc/stat is not readable here"})");
   Plan plan = load_plan(tiny_plan(true), ADEQUA_SOURCE_DIR);
   ReproduceResult again = write_report(plan, adequa::Platform::load((out / "platform.json").string()), out, json::object());
   EXPECT_EQ(again.summary["studies"]["ratslam"]["mappings"]["cpu"]["status"], "interrupted");
@@ -365,6 +513,15 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
         EXPECT_EQ(c["n_runs"], 1);
         EXPECT_EQ(c["source"]["runs"], json({0}));
       }
+  // Where /proc/stat could not be read, the report says so instead of drawing an empty plot.
+  std::string md3 = md2;
+  EXPECT_NE(md3.find("- **multicore**: per-core load not recorded: /proc/stat could not be read while the runs ran (/proc/stat is not readable here); no panel"),
+            std::string::npos)
+      << md3;
+  json panels = adequa::load_json_file(out / "figures" / "cpu-load-ratslam.json")["panels"];
+  for (const auto& pn : panels) EXPECT_NE(pn["mode"], "multicore");
+  // The log of this one invocation stays in the report.
+  EXPECT_NE(md3.find("Total wall time of the 1 invocation(s)"), std::string::npos);
 }
 
 TEST(ReportCommand, InterruptKeepsCompleteRunsAndResumeFinishes) {
@@ -401,12 +558,63 @@ TEST(ReportCommand, InterruptKeepsCompleteRunsAndResumeFinishes) {
   EXPECT_GE(interrupted + unfinished, 1);
   std::string md = adequa::read_text_file(out / "report.md");
   EXPECT_NE(md.find("**interrupted**"), std::string::npos);
-  Result again = run_adequa(args + " --resume");
+  // (Without --quiet: off a terminal the progress line stays silent.)
+  std::string resume_args = args + " --resume";
+  resume_args.replace(resume_args.find(" --quiet"), 8, "");
+  Result again = run_adequa(resume_args);
   ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(again.err.find(" run 2/4"), std::string::npos) << again.err;
+  EXPECT_EQ(again.err.find('\r'), std::string::npos);
   json s2 = adequa::load_json_file(out / "ratslam" / "cpu" / "summary.json");
   EXPECT_EQ(s2["runs_complete"], 4);
   rep = adequa::load_json_file(out / "reproduce.json");
   EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["cpu"]["status"], "complete");
   EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["multicore"]["status"], "complete");
   EXPECT_EQ(rep["studies"]["ratslam"]["mappings"]["partitioned"]["status"], "complete");
+  // Both invocations are in the log: the interrupted one and the resume, which kept the runs the
+  // first completed and ran the rest.
+  json log = adequa::load_json_file(out / "reproduce_log.json");
+  ASSERT_EQ(log["invocations"].size(), 2u);
+  EXPECT_EQ(log["invocations"][0]["status"], "interrupted");
+  EXPECT_EQ(log["invocations"][1]["status"], "complete");
+  EXPECT_FALSE(log["invocations"][0]["command"].get<std::string>().find("--resume") != std::string::npos);
+  EXPECT_NE(log["invocations"][1]["command"].get<std::string>().find("--resume"), std::string::npos);
+  std::set<int> kept, ran;
+  for (const auto& st : log["invocations"][1]["steps"])
+    if (st["step"] == "ratslam: cpu") {
+      for (int k : st.value("runs_kept", json::array())) kept.insert(k);
+      for (int k : st.value("runs_run", json::array())) ran.insert(k);
+    }
+  EXPECT_TRUE(kept.count(0)) << log.dump(1);  // the first run was complete when the signal came
+  std::set<int> all = kept;
+  all.insert(ran.begin(), ran.end());
+  EXPECT_EQ(all, (std::set<int>{0, 1, 2, 3}));
+  for (int k : kept) EXPECT_FALSE(ran.count(k));
+  std::string md2 = adequa::read_text_file(out / "report.md");
+  EXPECT_NE(md2.find("Total wall time of the 2 invocation(s)"), std::string::npos) << md2;
+  EXPECT_NE(md2.find("| 1 | `" + log["invocations"][0]["command"].get<std::string>() + "` |"), std::string::npos) << md2;
+  EXPECT_NE(md2.find("| interrupted |"), std::string::npos);
+  EXPECT_EQ(md2.find("**interrupted**"), std::string::npos);  // the last invocation completed
+}
+
+// On a terminal the progress line names the step (study, mapping, run k/n) and the time left; off
+// a terminal it stays silent.
+TEST(ReportCommand, ProgressLineOnATerminalOnly) {
+  if (std::system("script --version >/dev/null 2>&1") != 0) GTEST_SKIP() << "no script(1) to run under a terminal";
+  fs::path out = tmp_root() / "progress";
+  json plan = adequa::load_json_file(tiny_plan(false));
+  plan["studies"][0]["modes"] = {"cpu", "multicore"};
+  fs::path plan_file = tmp_root() / "plan-progress.json";
+  adequa::write_file_atomic(plan_file, adequa::dump_pretty(plan));
+  std::string args = "reproduce --runs 2 --frames 6 --warmup 0 --no-profile --only ratslam --scenario " + cpu_platform() + " --plan " +
+                     plan_file.string() + " --out " + out.string();
+  fs::path tty_log = tmp_root() / "tty.txt";
+  std::string cmd = "script -qefc '" + std::string(ADEQUA_BINARY) + " " + args + "' /dev/null >" + tty_log.string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << adequa::read_text_file(tty_log);
+  std::string tty = adequa::read_text_file(tty_log);
+  // (The bar redraws at most every 100 ms, so which runs of these tiny sessions show is timing.)
+  EXPECT_NE(tty.find("ratslam cpu run "), std::string::npos) << tty;
+  EXPECT_NE(tty.find("ratslam multicore run 2/2 · all: ~"), std::string::npos) << tty;  // the cpu runs are timed by then
+  EXPECT_NE(tty.find(" left ["), std::string::npos) << tty;
+  EXPECT_NE(tty.find("/12 frames"), std::string::npos) << tty;  // one bar per mapping: its runs x frames
 }

@@ -114,8 +114,11 @@ struct Executor::Impl {
 
   std::int64_t now_ns() const { return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - epoch).count(); }
 
-  // Copies (once per frame) the producer's buffer into the destination space.
-  Buffer& ensure_copy(int run, std::int64_t src_frame, std::int64_t consumer_frame, int key, bool warmup) {
+  // Copies (once per frame) the producer's buffer into the destination space. The event names
+  // the edge whose consumer needed the copy first (`edge`), so a copy shared by a delayed and an
+  // undelayed consumer is recorded under the one that made it, on that consumer's frame
+  // (TransferEvent::edge: "the first edge the copy serves" is this one).
+  Buffer& ensure_copy(int run, std::int64_t src_frame, std::int64_t consumer_frame, int key, bool warmup, const EdgeSpec* edge) {
     const CopyKey& ck = copy_keys[key];
     Slot& src_slot = slots[std::size_t(src_frame) % slots.size()];
     CopyState& cs = *slots[std::size_t(src_frame) % slots.size()].copies[key];
@@ -134,7 +137,7 @@ struct Executor::Impl {
     }
     std::int64_t t1 = now_ns();
     cs.frame = src_frame;
-    TransferEvent ev{run, consumer_frame, ck.edge, ck.src->name(), ck.dst->name(), src.bytes, t0, t1, warmup};
+    TransferEvent ev{run, consumer_frame, edge ? edge : ck.edge, ck.src->name(), ck.dst->name(), src.bytes, t0, t1, warmup};
     for (Observer* o : ex.observers_) o->on_transfer_end(ev);
     return cs.buffer;
   }
@@ -150,7 +153,7 @@ struct Executor::Impl {
       if (sf < 0) {
         buf = &empty;
       } else if (ip.copy >= 0) {
-        buf = &ensure_copy(run, sf, f, ip.copy, warm);
+        buf = &ensure_copy(run, sf, f, ip.copy, warm, ip.edge);
       } else {
         buf = &slots[std::size_t(sf) % slots.size()].outputs[ip.producer][ip.out_port];
       }

@@ -209,6 +209,45 @@ TEST(Executor, TransfersOncePerBufferAndDestinationSpace) {
   EXPECT_EQ(count.size(), 2u);
 }
 
+// One copy of a device output serves a delayed and an undelayed consumer on the host: the copy is
+// made for the undelayed one on the producing frame, and its record names that consumer's edge
+// (the delayed edge was declared first, so naming "the first edge" would misattribute it).
+TEST(Executor, SharedCopyIsRecordedUnderTheEdgeThatMadeIt) {
+  register_fake_device();
+  Graph g;
+  g.add_block({.id = "src", .kinds = {"cpu"}, .outputs = {{"v", "i64"}}});
+  g.add_block({.id = "d", .kinds = {"fakedev"}, .inputs = {{"v", "i64"}}, .outputs = {{"v", "i64"}}});
+  g.add_block({.id = "later", .kinds = {"cpu"}, .inputs = {{"v", "i64"}}});
+  g.add_block({.id = "now", .kinds = {"cpu"}, .inputs = {{"v", "i64"}}});
+  g.connect("src", "v", "d", "v", 8);
+  g.connect("d", "v", "later", "v", 8, 1);
+  g.connect("d", "v", "now", "v", 8);
+  const Platform p = test_platform();
+  struct Pass : BlockImpl {
+    explicit Pass(bool out) : out_(out) {}
+    void process(BlockContext& c) override {
+      if (out_) c.output("v", 8);
+    }
+    bool out_;
+  };
+  Executor ex(g, p, mapping({{"src", "cpu0"}, {"d", "dev0"}, {"later", "cpu0"}, {"now", "cpu0"}}),
+              [](const BlockSpec& b, Unit&) { return std::make_unique<Pass>(!b.outputs.empty()); });
+  EventLog log;
+  ex.add_observer(&log);
+  ExecOptions o;
+  o.frames = 6;
+  o.progress = false;
+  ex.execute(o);
+  std::vector<std::int64_t> frames;
+  for (const auto& x : log.xfers) {
+    if (x.from_space != "dev") continue;
+    EXPECT_EQ(x.edge->to, "now");
+    EXPECT_EQ(x.edge->delay, 0);
+    frames.push_back(x.frame);
+  }
+  EXPECT_EQ(frames, (std::vector<std::int64_t>{0, 1, 2, 3, 4, 5}));  // once per produced frame
+}
+
 TEST(Executor, SyncRunsBlocksInTopologicalOrderOnOneThread) {
   EventLog log;
   run_values(mapping({{"src", "cpu0"}, {"twice", "cpu0"}, {"sum", "pool0"}, {"keep", "cpu0"}}), "sync", 1, 4, &log);

@@ -93,7 +93,14 @@ void run_import(const ImportArgs& a) {
     }
     return;
   }
-  cg::Attribution att = a.blocks.empty() ? cg::attribute_by_parts(files) : cg::attribute_by_map(cg::load_files(files), cg::load_block_map(a.blocks));
+  // The block map is read before the profile, in two statements: the order in which a call's
+  // arguments are evaluated is unspecified (gcc and clang differ), and which bad file a user is
+  // told about must not depend on the compiler.
+  cg::Attribution att = [&] {
+    if (a.blocks.empty()) return cg::attribute_by_parts(files);
+    const std::vector<cg::BlockPattern> map = cg::load_block_map(a.blocks);
+    return cg::attribute_by_map(cg::load_files(files), map);
+  }();
   json meta = {{"imported", a.file}};
   if (!a.blocks.empty()) meta["block_map"] = a.blocks;
   Profile p = cg::to_profile(att, {}, meta);

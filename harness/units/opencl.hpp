@@ -96,7 +96,7 @@ class OpenClUnit final : public Unit {
   void synchronize() override;
 
   // Build times and device description, for summary.json.
-  json describe() const;
+  json describe() const override;
 
  private:
   std::shared_ptr<Device> dev_;

@@ -1,4 +1,4 @@
-// Reliability of the command as a whole: SIGINT/SIGTERM during a long `partition` or `run` leaves
+// Reliability of the command as a whole: SIGINT/SIGTERM during a long `partition`, `run` or `profile` leaves
 // complete files only (the best mapping so far marked "interrupted", or nothing), and the same
 // input and seed give byte-identical outputs, timings aside (issue 10, items 5 and 6).
 #include <gtest/gtest.h>
@@ -36,15 +36,34 @@ fs::path tmp_root() {
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
-// Runs `adequa ARGS`; with a signal, sends it once `wait_for` exists (or after `delay_s` when
-// wait_for is empty), as a user's Ctrl-C or a batch system's SIGTERM would.
-Result run_adequa(const std::string& args, const char* signal = nullptr, const fs::path& wait_for = {}, double delay_s = 1.0) {
+// A sanitizer build of adequa (scripts/test --sanitize) cannot run under valgrind: both take over
+// the address space.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define ADEQUA_REL_SANITIZED 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define ADEQUA_REL_SANITIZED 1
+#endif
+#ifdef ADEQUA_REL_SANITIZED
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+// Runs `adequa ARGS`; with a signal, sends it once `wait_for` exists and `after_s` more seconds
+// have passed (or after `delay_s` when wait_for is empty), as a user's Ctrl-C or a batch system's
+// SIGTERM would.
+Result run_adequa(const std::string& args, const char* signal = nullptr, const fs::path& wait_for = {}, double delay_s = 1.0,
+                  double after_s = 0) {
   fs::path out = tmp_root() / "stdout.txt", err = tmp_root() / "stderr.txt";
   std::string base = std::string(ADEQUA_BINARY) + " " + args + " >" + q(out) + " 2>" + q(err);
   std::string cmd;
   if (signal) {
     std::string wait = wait_for.empty() ? "sleep " + std::to_string(delay_s)
-                                        : "for i in \\$(seq 1 2400); do [ -e " + q(wait_for) + " ] && break; sleep 0.05; done";
+                                        : "for i in \\$(seq 1 2400); do [ -e " + q(wait_for) + " ] && break; sleep 0.05; done" +
+                                              (after_s > 0 ? "; sleep " + std::to_string(after_s) : std::string());
     cmd = "bash -c \"" + base + " & pid=\\$!; " + wait + "; kill -" + signal + " \\$pid; wait \\$pid\"";
   } else {
     cmd = base;
@@ -171,6 +190,51 @@ TEST(Interruption, SigtermDuringRunLeavesCompleteFilesAndResumes) {
   Result resumed = run_adequa(args + " --resume --json");
   ASSERT_EQ(resumed.code, 0) << resumed.err;
   EXPECT_EQ(json::parse(resumed.out)["runs_complete"], 40);
+}
+
+// `profile` (issue 10 item 5): SIGINT to adequa while the run under callgrind is going is
+// forwarded to that run, which stops between frames; the raw file is kept as
+// callgrind.out.partial, status.json says partial, no profile.json is written, every JSON left is
+// whole; `--resume` then profiles again (a partial callgrind run cannot be continued) and a
+// second `--resume` keeps the complete profile.
+TEST(Interruption, SigintDuringProfileMarksPartialAndResumeProfilesAgain) {
+  if (kSanitized) GTEST_SKIP() << "valgrind cannot run an AddressSanitizer/ThreadSanitizer build of adequa";
+  if (std::system("valgrind --version >/dev/null 2>&1") != 0) GTEST_SKIP() << "needs valgrind";
+  fs::path g = tmp_root() / "gp.json", out = tmp_root() / "prof_int";
+  ASSERT_EQ(run_adequa("graph synth --blocks 3 --seed 2 --max-mflop 1 --max-stream-mib 0.2 --out " + q(g)).code, 0);
+  // About 0.25 s a frame under callgrind here: 1000 frames outlast the signal, sent 20 s after
+  // valgrind started (its log appears at once; the run's own files only at its end).
+  std::string args = "profile --graph " + q(g) + " --frames 1000 --out " + q(out);
+  Result r = run_adequa(args, "INT", out / "valgrind.log", 0, 20);
+  if (r.err.find("valgrind cannot run") != std::string::npos) GTEST_SKIP() << "valgrind cannot run this adequa: " << r.err;
+  ASSERT_EQ(r.code, 130) << r.err;
+  EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out / "profile.json"));
+  EXPECT_FALSE(fs::exists(out / "callgrind.out"));
+  for (const auto& e : fs::recursive_directory_iterator(out)) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+    if (e.path().extension() == ".json") {
+      EXPECT_TRUE(json::accept(adequa::read_text_file(e.path()))) << "truncated or invalid: " << e.path();
+    }
+  }
+  EXPECT_EQ(json::parse(adequa::read_text_file(out / "status.json"))["status"], "partial");
+  // The interrupted run inside (once it had started: the signal may land while valgrind still
+  // loads it) keeps its own records, marked interrupted, with callgrind's collection beside them.
+  if (fs::exists(out / "run" / "summary.json")) {
+    EXPECT_TRUE(json::parse(adequa::read_text_file(out / "run" / "summary.json"))["interrupted"].get<bool>());
+    EXPECT_TRUE(fs::exists(out / "callgrind.out.partial"));
+  }
+
+  std::string quick = "profile --graph " + q(g) + " --frames 3 --out " + q(out);
+  Result again = run_adequa(quick + " --resume");
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(again.err.find("kept"), std::string::npos) << "a partial profile must not be reused: " << again.err;
+  EXPECT_EQ(json::parse(adequa::read_text_file(out / "status.json"))["status"], "complete");
+  ASSERT_TRUE(fs::exists(out / "profile.json"));
+  EXPECT_FALSE(fs::exists(out / "callgrind.out.partial"));
+  Result kept = run_adequa(quick + " --resume");
+  ASSERT_EQ(kept.code, 0) << kept.err;
+  EXPECT_NE(kept.err.find("kept"), std::string::npos) << kept.err;
 }
 
 namespace {

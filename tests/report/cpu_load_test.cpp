@@ -154,7 +154,7 @@ TEST(CpuLoad, SamplerWritesAWellFormedFileAroundEachRun) {
   adequa::json meta = adequa::load_json_file(dir / "cpu_load.json");
   EXPECT_EQ(meta["format"], "adequa.cpu-load/1");
   EXPECT_TRUE(meta["available"].get<bool>());
-  EXPECT_EQ(meta["runs"], adequa::json({0}));
+  EXPECT_EQ(meta["runs"], adequa::json::array({0}));  // json({0}) is 0 under clang, [0] under gcc
   // --resume: the complete run 0 is kept, run 1 is redone and added.
   {
     PerCoreLoadSampler s(dir, true, 20);

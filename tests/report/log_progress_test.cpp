@@ -52,7 +52,7 @@ TEST(ReproduceLog, KeepsEveryInvocationAndSaysWhatEachRanAndReused) {
   EXPECT_TRUE(a.contains("start_utc") && a.contains("end_utc"));
   EXPECT_EQ(a["start_utc"].get<std::string>().size(), 20u);  // 2026-12-13T12:48:12Z
   EXPECT_GE(a["wall_s"].get<double>(), 0.0);
-  EXPECT_EQ(j["invocations"][1]["steps"][1]["runs_kept"], json({0}));
+  EXPECT_EQ(j["invocations"][1]["steps"][1]["runs_kept"], json::array({0}));  // json({0}) is 0 under clang, [0] under gcc
   EXPECT_EQ(first_current_invocation(j), 0u);
   std::string md = log_markdown(j);
   EXPECT_NE(md.find("adequa reproduce --runs 4\nadequa reproduce --runs 4 --resume\n"), std::string::npos) << md;

@@ -432,7 +432,10 @@ void check_figures_traceable(const fs::path& out) {
   for (const auto& e : fs::directory_iterator(out / "figures")) {
     std::string name = e.path().filename().string();
     if (name.rfind("cpu-load-", 0) != 0 || e.path().extension() != ".json") continue;
-    for (const auto& lj : adequa::load_json_file(e.path())["panels"]) {
+    // Named: a range-for over load_json_file(...)["panels"] iterates a destroyed temporary (ASan:
+    // heap-use-after-free).
+    const adequa::json fig = adequa::load_json_file(e.path());
+    for (const auto& lj : fig["panels"]) {
       auto rows = parse_cpu_load_csv(adequa::read_text_file(out / lj["records"].get<std::string>()), lj["records"].get<std::string>());
       for (const auto& s : lj["series"]) {
         std::vector<double> y;
@@ -511,7 +514,7 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
     for (const auto& c : row["cells"])
       if (c["column"] == "cpu" && c.value("available", false)) {
         EXPECT_EQ(c["n_runs"], 1);
-        EXPECT_EQ(c["source"]["runs"], json({0}));
+        EXPECT_EQ(c["source"]["runs"], json::array({0}));  // json({0}) is 0 under clang, [0] under gcc
       }
   // Where /proc/stat could not be read, the report says so instead of drawing an empty plot.
   std::string md3 = md2;

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <vector>
 
 #include "algorithms/ratslam/params.hpp"
 #include "harness/data/dataset.hpp"
@@ -24,6 +25,21 @@ inline bool have_opencl_device() { return false; }
 
 #define REQUIRE_OPENCL_DEVICE() \
   if (!::adequa::ratslam::testing::have_opencl_device()) GTEST_SKIP() << "no OpenCL device on this machine (POCL or a GPU driver)"
+
+#ifdef ADEQUA_HAVE_OPENCL
+// The units of the local default platform and its opencl unit (`u`); skips without a device.
+struct OpenClUnitFixture : ::testing::Test {
+  std::vector<std::unique_ptr<Unit>> units;
+  ::adequa::ocl::OpenClUnit* u = nullptr;
+  void SetUp() override {
+    REQUIRE_OPENCL_DEVICE();
+    units = UnitRegistry::instance().make_units(Platform::local_default(true));
+    for (auto& x : units)
+      if (x->kind() == "opencl") u = dynamic_cast<::adequa::ocl::OpenClUnit*>(x.get());
+    ASSERT_NE(u, nullptr);
+  }
+};
+#endif
 
 // 180 frames of 240×50 grey panoramas over two laps of an 18 m route (adequa dataset synth's
 // renderer), generated once per process into a temporary folder.

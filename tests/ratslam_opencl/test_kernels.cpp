@@ -25,17 +25,7 @@ using namespace adequa::ratslam::opencl;
 
 namespace {
 
-struct DeviceFixture : ::testing::Test {
-  std::vector<std::unique_ptr<Unit>> units;
-  OpenClUnit* u = nullptr;
-  void SetUp() override {
-    REQUIRE_OPENCL_DEVICE();
-    units = UnitRegistry::instance().make_units(Platform::local_default(true));
-    for (auto& x : units)
-      if (x->kind() == "opencl") u = dynamic_cast<OpenClUnit*>(x.get());
-    ASSERT_NE(u, nullptr);
-  }
-};
+struct DeviceFixture : OpenClUnitFixture {};
 
 std::vector<std::byte> image_message(const cv::Mat& grey, std::int64_t frame) {
   std::vector<std::byte> m(sizeof(ImageHeader) + std::size_t(grey.cols) * grey.rows);

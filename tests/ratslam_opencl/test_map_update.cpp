@@ -25,17 +25,7 @@ using namespace adequa::ratslam::opencl;
 
 namespace {
 
-struct MapUpdateFixture : ::testing::Test {
-  std::vector<std::unique_ptr<Unit>> units;
-  OpenClUnit* u = nullptr;
-  void SetUp() override {
-    REQUIRE_OPENCL_DEVICE();
-    units = UnitRegistry::instance().make_units(Platform::local_default(true));
-    for (auto& x : units)
-      if (x->kind() == "opencl") u = dynamic_cast<OpenClUnit*>(x.get());
-    ASSERT_NE(u, nullptr);
-  }
-};
+struct MapUpdateFixture : OpenClUnitFixture {};
 
 // A RatSLAM-like map: a chain of n nodes (each linked to the previous one) plus `closures`
 // links between random earlier nodes, link times uniform in (0.05, 5) s — real-valued, so every

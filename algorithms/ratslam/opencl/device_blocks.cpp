@@ -30,6 +30,7 @@ static_assert(sizeof(ImageHeader) == 24 && sizeof(ViewMatchMsg) == 32 && sizeof(
 static_assert(sizeof(Experience) == 40 && sizeof(Link) == 40, "the relaxation kernels read 5 words per node and link");
 
 std::string source(const char* body) { return std::string(ocl_kernels::kOpenClPrelude) + body; }
+std::string source(const char* helpers, const char* body) { return std::string(ocl_kernels::kOpenClPrelude) + helpers + body; }
 std::string pc_options(const PoseCellParams& p, std::size_t wg) { return fmt::format("-D N={} -D NT={} -D WG_ONE={}", p.dim_xy, p.dim_th, wg); }
 std::string pc_program(const PoseCellParams& p, std::size_t wg) { return "ratslam.pose_cells " + pc_options(p, wg); }
 }  // namespace
@@ -434,7 +435,7 @@ MapUpdateDevice::MapUpdateDevice(OpenClUnit& u, const ExperienceMapParams& p, Be
   single_group_limit_ = 16 * wg_one_;
   const std::string opts = map_update_options(wg_one_);
   program_ = "ratslam.map_update " + opts;
-  u.program(program_, source(ocl_kernels::kMapUpdate), opts);
+  u.program(program_, source(ocl_kernels::kWrapPi, ocl_kernels::kMapUpdate), opts);
   // The accumulator's initial state, as OdometryAccumulator's constructor: φ = θ = the initial
   // heading, the rest zero.
   const double phi = p.initial_em_deg * kPi / 180;
@@ -657,7 +658,7 @@ void relax_jacobi(std::vector<Experience>& nodes, const std::vector<Link>& links
 
 MapDevice::MapDevice(OpenClUnit& u, const ExperienceMapParams& p, Behaviour b) : u_(u), p_(p), b_(b), map_(p, b) {
   require_fp64(u);
-  u.program("ratslam.relax", source(ocl_kernels::kRelax));
+  u.program("ratslam.relax", source(ocl_kernels::kWrapPi, ocl_kernels::kRelax));
   wg_one_ = group_size(u);
   single_group_limit_ = 16 * wg_one_;
   nodes_.reserve(u, 64 * sizeof(Experience));

@@ -475,7 +475,7 @@ KERNEL void pc_find_centre(GLOBAL const float* P, GLOBAL double* stats) {
 }
 )CLC";
 
-const char* const kRelax = R"CLC(
+const char* const kWrapPi = R"CLC(
 /* wrap_π into (−π, π], as experience_map.cpp. */
 FN double wrap_pi(double a) {
   if (a > 3 * M_PI || a < -3 * M_PI) a = fmod(a, 2 * M_PI);
@@ -485,6 +485,9 @@ FN double wrap_pi(double a) {
   else if (a <= -M_PI) a += 2 * M_PI;
   return a;
 }
+)CLC";
+
+const char* const kRelax = R"CLC(
 
 /* The Jacobi variant of §4.3 (flagged: it is not the reference's Gauss–Seidel sweep). Pass 1, one
    work-item per link: its residual from the poses of the previous iteration. nodes: Experience
@@ -568,15 +571,6 @@ KERNEL void em_relax_group(GLOBAL double* nodes, int nnodes, GLOBAL const double
 )CLC";
 
 const char* const kMapUpdate = R"CLC(
-/* wrap_π into (−π, π], as experience_map.cpp. */
-FN double wrap_pi(double a) {
-  if (a > 3 * M_PI || a < -3 * M_PI) a = fmod(a, 2 * M_PI);
-  if (a > M_PI) a -= 2 * M_PI;
-  else if (a <= -M_PI) a += 2 * M_PI;
-  if (a > M_PI) a -= 2 * M_PI;
-  else if (a <= -M_PI) a += 2 * M_PI;
-  return a;
-}
 
 /* §4.1, one work-item. s: the accumulator state (Δx, Δy, φ, τ) and the dead-reckoned pose
    (x, y, θ, time), 8 doubles kept on the device between frames. First the reset of the previous

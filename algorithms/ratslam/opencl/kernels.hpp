@@ -14,6 +14,9 @@ extern const char* const kLocalView;
 extern const char* const kViewCells;
 // FB3, the pose-cell network (§3.4). Defines: N, NT (grid), WG_ONE (power of two).
 extern const char* const kPoseCells;
+// wrap_pi (double), as experience_map.cpp: prepended to the kRelax and kMapUpdate programs (not
+// to the prelude: it needs double precision, which the other programs do not).
+extern const char* const kWrapPi;
 // FB5's parallel relaxation (the flagged Jacobi variant of §4.3). No defines.
 extern const char* const kRelax;
 // FB4, the experience-map update (§4.1, §4.5): odometry integration, the nearest node of a goal,

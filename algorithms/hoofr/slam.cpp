@@ -267,7 +267,7 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
   cam_ = Camera{calib->fx, calib->fy, calib->cx, calib->cy, calib->baseline};
   // P1 with its own principal point: the disparity window moves with the disparity at infinity
   // (min_disparity and max_disparity are depth limits, so they are relative to it).
-  cam_.d_inf = calib->P0(0, 2) - calib->P1(0, 2);
+  if (calib->P0(2, 2) != 0 && calib->P1(2, 2) != 0) cam_.d_inf = calib->P0(0, 2) - calib->P1(0, 2);  // both given
   if (cam_.d_inf != 0) {
     opts_.tracking.stereo.min_disparity += cam_.d_inf;
     if (opts_.tracking.stereo.max_disparity > 0) opts_.tracking.stereo.max_disparity += cam_.d_inf;

@@ -76,10 +76,28 @@ cv::Mat texture(int w, int h, unsigned seed) {
   return img;
 }
 
-// A rendered street (harness/data/synth) seen by a KITTI-like stereo rig driving 0.8 m a frame.
-class RenderedStereo final : public Dataset {
+// Rendered stereo frames held in memory, a KITTI-layout dataset to the algorithm.
+class MemoryStereo : public Dataset {
  public:
-  RenderedStereo(int frames, int w, int h) {
+  explicit MemoryStereo(std::string path) : path_(std::move(path)) {}
+  std::string kind() const override { return "kitti"; }
+  std::string path() const override { return path_; }
+  std::size_t size() const override { return frames_.size(); }
+  Frame frame(std::size_t i) const override { return frames_.at(i); }
+  std::optional<StereoCalibration> calibration() const override { return calib_; }
+
+ protected:
+  std::vector<Frame> frames_;
+  StereoCalibration calib_;
+
+ private:
+  std::string path_;
+};
+
+// A rendered street (harness/data/synth) seen by a KITTI-like stereo rig driving 0.8 m a frame.
+class RenderedStereo final : public MemoryStereo {
+ public:
+  RenderedStereo(int frames, int w, int h) : MemoryStereo("rendered-stereo") {
     synthworld::WorldParams wp;
     wp.seed = 3;
     const synthworld::World world(wp);
@@ -106,15 +124,6 @@ class RenderedStereo final : public Dataset {
       frames_.push_back(f);
     }
   }
-  std::string kind() const override { return "kitti"; }
-  std::string path() const override { return "rendered-stereo"; }
-  std::size_t size() const override { return frames_.size(); }
-  Frame frame(std::size_t i) const override { return frames_.at(i); }
-  std::optional<StereoCalibration> calibration() const override { return calib_; }
-
- private:
-  std::vector<Frame> frames_;
-  StereoCalibration calib_;
 };
 
 const RenderedStereo& rendered() {
@@ -398,14 +407,14 @@ namespace {
 // resolution (620x188, same field of view), of which the first lap and the start of the second are kept: long enough that the
 // second lap is recognised and Map processing corrects the map twice, short enough to
 // be run under all 32 mappings on POCL in CI. Rendered once, in memory.
-class RenderedLoop final : public Dataset {
+class RenderedLoop final : public MemoryStereo {
  public:
   static constexpr int kLap = 70;   // frames a lap (2.1 m a frame at 10 Hz)
   // The first lap and 22 frames of the second: two loop closures (frames 72 and 84), so that the
   // second optimisation starts from the poses the first one corrected on each unit, and frames
   // tracked after each correction reached Mapping.
   static constexpr int kKept = 92;
-  RenderedLoop() {
+  RenderedLoop() : MemoryStereo("rendered-loop") {
     synthworld::SynthOptions so;
     so.kind = synthworld::RigKind::Stereo;
     so.frames = 2 * kLap;
@@ -444,15 +453,6 @@ class RenderedLoop final : public Dataset {
       }
     });
   }
-  std::string kind() const override { return "kitti"; }
-  std::string path() const override { return "rendered-loop"; }
-  std::size_t size() const override { return frames_.size(); }
-  Frame frame(std::size_t i) const override { return frames_.at(i); }
-  std::optional<StereoCalibration> calibration() const override { return calib_; }
-
- private:
-  std::vector<Frame> frames_;
-  StereoCalibration calib_;
 };
 
 const RenderedLoop& rendered_loop() {

@@ -489,13 +489,11 @@ FN double wrap_pi(double a) {
 
 const char* const kRelax = R"CLC(
 
-/* The Jacobi variant of §4.3 (flagged: it is not the reference's Gauss–Seidel sweep). Pass 1, one
-   work-item per link: its residual from the poses of the previous iteration. nodes: Experience
-   (double x, y, th; u32 vt; pad; i64 frame: 5 words); links: Link (u32 from, to; double d, h, f, t:
-   5 words); res: 3 doubles per link. */
-KERNEL void em_link_residuals(GLOBAL const double* nodes, GLOBAL const double* links, int nlinks, GLOBAL double* res) {
-  const int l = GID;
-  if (l >= nlinks) return;
+/* The Jacobi variant of §4.3 (flagged: it is not the reference's Gauss–Seidel sweep). Pass 1, per
+   link: its residual from the poses of the previous iteration. nodes: Experience (double x, y,
+   th; u32 vt; pad; i64 frame: 5 words); links: Link (u32 from, to; double d, h, f, t: 5 words);
+   res: 3 doubles per link. */
+FN void link_residual(GLOBAL const double* nodes, GLOBAL const double* links, GLOBAL double* res, int l) {
   GLOBAL const double* lk = links + 5 * l;
   GLOBAL const u32* ends = (GLOBAL const u32*)lk;
   GLOBAL const double* a = nodes + 5 * (i64)ends[0];
@@ -506,14 +504,11 @@ KERNEL void em_link_residuals(GLOBAL const double* nodes, GLOBAL const double* l
   res[3 * l + 1] = b[1] - py;
   res[3 * l + 2] = wrap_pi(b[2] - (a[2] + lk[3]));
 }
-/* Pass 2, one work-item per node: the mean of its links' corrections (+ at the 'from' end, − at
-   the 'to' end, as the sequential update), times c, in the fixed order of the adjacency lists
-   (adj entry = 2·link + (1 if the node is the link's 'to' end)). Averaging over the degree keeps a
-   node with several links from taking several full steps at once. */
-KERNEL void em_node_update(GLOBAL double* nodes, int nnodes, GLOBAL const int* adj_off, GLOBAL const int* adj,
-                           GLOBAL const double* res, double c) {
-  const int i = GID;
-  if (i >= nnodes) return;
+/* Pass 2, per node: the mean of its links' corrections (+ at the 'from' end, − at the 'to' end,
+   as the sequential update), times c, in the fixed order of the adjacency lists (adj entry =
+   2·link + (1 if the node is the link's 'to' end)). Averaging over the degree keeps a node with
+   several links from taking several full steps at once. */
+FN void node_update(GLOBAL double* nodes, GLOBAL const int* adj_off, GLOBAL const int* adj, GLOBAL const double* res, double c, int i) {
   const int b = adj_off[i], e = adj_off[i + 1];
   if (b == e) return;
   double sx = 0, sy = 0, sth = 0;
@@ -530,41 +525,26 @@ KERNEL void em_node_update(GLOBAL double* nodes, int nnodes, GLOBAL const int* a
   n[1] += k * sy;
   n[2] = wrap_pi(n[2] + k * sth);
 }
+/* One work-item per link. */
+KERNEL void em_link_residuals(GLOBAL const double* nodes, GLOBAL const double* links, int nlinks, GLOBAL double* res) {
+  const int l = GID;
+  if (l < nlinks) link_residual(nodes, links, res, l);
+}
+/* One work-item per node. */
+KERNEL void em_node_update(GLOBAL double* nodes, int nnodes, GLOBAL const int* adj_off, GLOBAL const int* adj,
+                           GLOBAL const double* res, double c) {
+  const int i = GID;
+  if (i < nnodes) node_update(nodes, adj_off, adj, res, c, i);
+}
 /* The same two passes for `loops` iterations in one launch, as one work group (barriers between
    the passes): for maps up to a few thousand nodes the relaxation is launch-bound, and this
    replaces 2·loops launches by one. Same arithmetic, same order per node, same bits. */
 KERNEL void em_relax_group(GLOBAL double* nodes, int nnodes, GLOBAL const double* links, int nlinks,
                            GLOBAL const int* adj_off, GLOBAL const int* adj, GLOBAL double* res, double c, int loops) {
   for (int it = 0; it < loops; ++it) {
-    for (int l = LID; l < nlinks; l += LSIZE) {
-      GLOBAL const double* lk = links + 5 * l;
-      GLOBAL const u32* ends = (GLOBAL const u32*)lk;
-      GLOBAL const double* a = nodes + 5 * (i64)ends[0];
-      GLOBAL const double* b = nodes + 5 * (i64)ends[1];
-      const double px = a[0] + lk[1] * cos(a[2] + lk[2]);
-      const double py = a[1] + lk[1] * sin(a[2] + lk[2]);
-      res[3 * l] = b[0] - px;
-      res[3 * l + 1] = b[1] - py;
-      res[3 * l + 2] = wrap_pi(b[2] - (a[2] + lk[3]));
-    }
+    for (int l = LID; l < nlinks; l += LSIZE) link_residual(nodes, links, res, l);
     SYNC();
-    for (int i = LID; i < nnodes; i += LSIZE) {
-      const int b = adj_off[i], e = adj_off[i + 1];
-      if (b == e) continue;
-      double sx = 0, sy = 0, sth = 0;
-      for (int q = b; q < e; ++q) {
-        const int l = adj[q] >> 1;
-        const double sign = (adj[q] & 1) ? -1.0 : 1.0;
-        sx += sign * res[3 * l];
-        sy += sign * res[3 * l + 1];
-        sth += sign * res[3 * l + 2];
-      }
-      const double k = c / (double)(e - b);
-      GLOBAL double* n = nodes + 5 * (i64)i;
-      n[0] += k * sx;
-      n[1] += k * sy;
-      n[2] = wrap_pi(n[2] + k * sth);
-    }
+    for (int i = LID; i < nnodes; i += LSIZE) node_update(nodes, adj_off, adj, res, c, i);
     SYNC();
   }
 }

@@ -107,4 +107,18 @@ KeyFrame unpack_keyframe(std::span<const std::byte> bytes) {
   return kf;
 }
 
+FramePose frame_pose(const FrameResult& r) {
+  FramePose fp;
+  fp.frame = r.frame;
+  fp.reference = r.reference;
+  fp.state = std::uint8_t(r.state);
+  fp.new_keyframe = r.new_keyframe;
+  fp.matches = r.matches;
+  fp.inliers = r.inliers;
+  fp.stereo_points = r.stereo_points;
+  pose_to_array(r.pose, fp.pose);
+  pose_to_array(r.relative, fp.relative);
+  return fp;
+}
+
 }  // namespace adequa::hoofr

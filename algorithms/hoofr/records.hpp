@@ -32,6 +32,8 @@ struct FramePose {
   double relative[12] = {};  // T_ref^-1 T_wc
 };
 static_assert(sizeof(FramePose) == 224);
+// The record of a tracked frame (what Mapping sends on its "pose" port, on every unit).
+FramePose frame_pose(const FrameResult& r);
 
 struct CorrectedPose {
   std::int32_t id = 0, reserved = 0;

@@ -152,16 +152,7 @@ class MappingBlock final : public BlockImpl {
     const FeatureSet lf = unpack_features(ctx.input_as<std::byte>("left_features"), "left features");
     const FeatureSet rf = unpack_features(ctx.input_as<std::byte>("right_features"), "right features");
     const FrameResult r = tracker_.track(ctx.frame(), h.timestamp, lf, ri.empty() ? nullptr : &rf, li, ri, pool_of(ctx));
-    FramePose fp;
-    fp.frame = r.frame;
-    fp.reference = r.reference;
-    fp.state = std::uint8_t(r.state);
-    fp.new_keyframe = r.new_keyframe;
-    fp.matches = r.matches;
-    fp.inliers = r.inliers;
-    fp.stereo_points = r.stereo_points;
-    pose_to_array(r.pose, fp.pose);
-    pose_to_array(r.relative, fp.relative);
+    const FramePose fp = frame_pose(r);
     ctx.write_output<FramePose>("pose", std::span<const FramePose>(&fp, 1));
     if (r.new_keyframe) {
       const auto kb = pack_keyframe(tracker_.keyframes().back());

@@ -160,16 +160,7 @@ class MappingBlock final : public BlockImpl {
     d.h = lh.height;
     OclSearches searches(*m_, cam_, o_, lf, d);
     const FrameResult r = t_->track(ctx.frame(), lh.timestamp, lf, have_right && d.nr > 0, searches);
-    FramePose fp;
-    fp.frame = r.frame;
-    fp.reference = r.reference;
-    fp.state = std::uint8_t(r.state);
-    fp.new_keyframe = r.new_keyframe;
-    fp.matches = r.matches;
-    fp.inliers = r.inliers;
-    fp.stereo_points = r.stereo_points;
-    pose_to_array(r.pose, fp.pose);
-    pose_to_array(r.relative, fp.relative);
+    const FramePose fp = frame_pose(r);
     write_output(*k_, ctx, "pose", &fp, sizeof fp);
     if (r.new_keyframe) {
       const auto kb = pack_keyframe(t_->keyframes().back());

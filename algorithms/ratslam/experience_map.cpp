@@ -416,7 +416,7 @@ AccumulatorReset ExperienceMap::process(const ActionResult& a, const Accumulated
 // GoalPlanner (FB4, §4.5)
 
 bool GoalPlanner::add_goal(const MapView& map, double x, double y) {
-  if (goals_.size() >= kMaxGoals) {
+  if (queue_.goals.size() >= kMaxGoals) {
     ++nav_.rejected;
     return false;
   }
@@ -433,7 +433,7 @@ bool GoalPlanner::add_goal(const MapView& map, double x, double y) {
     ++nav_.rejected;
     return false;
   }
-  goals_.push_back(std::uint32_t(best));
+  queue_.goals.push_back(std::uint32_t(best));
   ++nav_.goals_set;
   return true;
 }
@@ -456,33 +456,18 @@ void GoalPlanner::shortest_paths(const MapView& map, std::uint32_t source, std::
 void GoalPlanner::update(const MapView& map, double now) {
   nav_.goal = nav_.waypoint = -1;
   nav_.subgoal_distance = nav_.subgoal_bearing = 0;
-  if (goals_.empty() || map.nodes.empty() || map.current >= map.nodes.size()) return;
+  if (queue_.goals.empty() || map.nodes.empty() || map.current >= map.nodes.size()) return;
   const Experience& cur = map.nodes[map.current];
-  const Experience& goal = map.nodes[goals_.front()];
-  if (std::hypot(goal.x - cur.x, goal.y - cur.y) < kGoalRadius) {
-    goals_.erase(goals_.begin());
-    ++nav_.reached;
-    timeout_.reset();
-  } else if (timeout_ && now > *timeout_) {
-    goals_.erase(goals_.begin());
-    ++nav_.timed_out;
-    timeout_.reset();
-  }
-  if (goals_.empty()) return;
-  if (!timeout_) {
+  const Experience& first = map.nodes[queue_.goals.front()];
+  const std::int64_t active = queue_.advance(std::hypot(first.x - cur.x, first.y - cur.y) < kGoalRadius, now, nav_, [&](std::uint32_t goal) {
     std::vector<double> dist;
     shortest_paths(map, map.current, dist, next_);
-    const double dg = dist[goals_.front()];
-    if (!std::isfinite(dg) || dg == std::numeric_limits<double>::max()) {
-      goals_.erase(goals_.begin());
-      ++nav_.unreachable;
-      return;
-    }
-    timeout_ = now + dg;
-  }
+    return dist[goal];
+  });
+  if (active < 0) return;
   // Waypoint: walk from the goal towards the current node (excluded); stop at the first node
   // within 0.2 m of the robot, else take the node next to the current one on the path.
-  std::int64_t node = goals_.front(), before_current = -1;
+  std::int64_t node = active, before_current = -1;
   std::int64_t waypoint = -1;
   for (std::size_t guard = 0; node >= 0 && guard <= map.nodes.size(); ++guard) {
     if (node == std::int64_t(map.current)) break;  // the robot's own node is no waypoint
@@ -495,8 +480,8 @@ void GoalPlanner::update(const MapView& map, double now) {
     if (p == std::int64_t(map.current)) before_current = node;
     node = p;
   }
-  if (waypoint < 0) waypoint = before_current >= 0 ? before_current : std::int64_t(goals_.front());
-  nav_.goal = goals_.front();
+  if (waypoint < 0) waypoint = before_current >= 0 ? before_current : active;
+  nav_.goal = active;
   nav_.waypoint = waypoint;
   const Experience& w = map.nodes[std::size_t(waypoint)];
   nav_.subgoal_distance = std::hypot(w.x - cur.x, w.y - cur.y);

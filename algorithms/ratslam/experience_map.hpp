@@ -5,7 +5,9 @@
 //   ExperienceMap (FB5): the graph of experiences and links — create node, create edge, set node
 //     — and its relaxation (§4.2, §4.3). It owns the map; FB4 sees it only through a snapshot.
 //   GoalPlanner (FB4): goals, Dijkstra over the map (Boost.Graph), the next waypoint (§4.5).
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 #include <vector>
@@ -157,6 +159,40 @@ struct NavigationState {
   std::uint32_t goals_set = 0, reached = 0, timed_out = 0, unreachable = 0, rejected = 0;
 };
 
+// The goal list of §4.5 and its bookkeeping, shared by GoalPlanner and the opencl FB4 (which
+// finds the paths on the device). advance(): the first goal is dropped when `reached` or past
+// its timeout; then, without a plan, plan(goal) gives the path cost to it (not finite, or the
+// largest double: dropped as unreachable) and the timeout becomes now + cost. Returns the
+// active goal, or −1.
+struct GoalQueue {
+  std::vector<std::uint32_t> goals;
+  std::optional<double> timeout;
+  template <class Plan>
+  std::int64_t advance(bool reached, double now, NavigationState& nav, Plan&& plan) {
+    if (goals.empty()) return -1;
+    if (reached) {
+      goals.erase(goals.begin());
+      ++nav.reached;
+      timeout.reset();
+    } else if (timeout && now > *timeout) {
+      goals.erase(goals.begin());
+      ++nav.timed_out;
+      timeout.reset();
+    }
+    if (goals.empty()) return -1;
+    if (!timeout) {
+      const double cost = plan(goals.front());
+      if (!std::isfinite(cost) || cost == std::numeric_limits<double>::max()) {
+        goals.erase(goals.begin());
+        ++nav.unreachable;
+        return -1;
+      }
+      timeout = now + cost;
+    }
+    return goals.front();
+  }
+};
+
 class GoalPlanner {
  public:
   static constexpr double kGoalRadius = 0.1;      // m, hard-coded in the reference (iRat scale)
@@ -167,15 +203,14 @@ class GoalPlanner {
   // Per odometry step (§4.5): pops reached / timed-out goals, plans when needed, sets the waypoint.
   void update(const MapView& map, double now);
   const NavigationState& state() const { return nav_; }
-  std::size_t pending() const { return goals_.size(); }
+  std::size_t pending() const { return queue_.goals.size(); }
   // Dijkstra over the links as an undirected graph with cost t: distance and predecessor per node.
   static void shortest_paths(const MapView& map, std::uint32_t source, std::vector<double>& dist,
                              std::vector<std::int64_t>& pred);
 
  private:
-  std::vector<std::uint32_t> goals_;
+  GoalQueue queue_;
   std::vector<std::int64_t> next_;  // predecessor towards the current node, per experience
-  std::optional<double> timeout_;
   NavigationState nav_;
 };
 

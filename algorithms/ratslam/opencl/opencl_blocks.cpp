@@ -229,7 +229,7 @@ class MapUpdateOpenCl final : public BlockImpl {
             links.bytes / sizeof(Link), has_state ? st.current : 0u};
       // Goals: every K frames, one at an experience created earlier (half-way through the map).
       if (goal_every_ > 0 && ctx.frame() > 0 && ctx.frame() % goal_every_ == 0 && m.n > 0) add_goal(u, m, std::uint32_t(m.n / 2));
-      if (!goals_.empty()) update(u, m);
+      if (!queue_.goals.empty()) update(u, m);
     }
     adequa::ocl::check(clEnqueueCopyBuffer(u.queue(), nav_buf_.mem(), mem(ctx.output("nav", sizeof(NavMsg))), 0, 0, sizeof(NavMsg), 0,
                                            nullptr, nullptr),
@@ -247,10 +247,10 @@ class MapUpdateOpenCl final : public BlockImpl {
   };
   // GoalPlanner::add_goal at the pose of node `target`.
   void add_goal(OpenClUnit&, const Map& m, std::uint32_t target) {
-    if (goals_.size() >= GoalPlanner::kMaxGoals) return;  // rejected (not in the NavMsg)
+    if (queue_.goals.size() >= GoalPlanner::kMaxGoals) return;  // rejected (not in the NavMsg)
     const std::int64_t best = dev_->nearest(m.nodes, m.n, target);
     if (best < 0) return;
-    goals_.push_back(std::uint32_t(best));
+    queue_.goals.push_back(std::uint32_t(best));
     ++nav_.goals_set;
   }
   // GoalPlanner::update: the same steps in the same order.
@@ -258,35 +258,21 @@ class MapUpdateOpenCl final : public BlockImpl {
     nav_.goal = nav_.waypoint = -1;
     nav_.subgoal_distance = nav_.subgoal_bearing = 0;
     if (m.n == 0 || m.current >= m.n) return write_nav(u);
-    Experience cur, goal;
+    Experience cur, first;
     read_later(u, m.nodes, std::size_t(m.current) * sizeof(Experience), sizeof cur, &cur);
-    read_later(u, m.nodes, std::size_t(goals_.front()) * sizeof(Experience), sizeof goal, &goal);
+    read_later(u, m.nodes, std::size_t(queue_.goals.front()) * sizeof(Experience), sizeof first, &first);
     adequa::ocl::check(clFinish(u.queue()), "clFinish");
-    if (std::hypot(goal.x - cur.x, goal.y - cur.y) < GoalPlanner::kGoalRadius) {
-      goals_.erase(goals_.begin());
-      ++nav_.reached;
-      timeout_.reset();
-    } else if (timeout_ && now_ > *timeout_) {
-      goals_.erase(goals_.begin());
-      ++nav_.timed_out;
-      timeout_.reset();
-    }
-    if (goals_.empty()) return write_nav(u);
-    if (!timeout_) {
-      dev_->update_graph(m.links, m.nl, m.n);
-      dev_->shortest_paths(m.current);
-      const double dg = dev_->read_distance(goals_.front());
-      if (!std::isfinite(dg) || dg == std::numeric_limits<double>::max()) {
-        goals_.erase(goals_.begin());
-        ++nav_.unreachable;
-        return write_nav(u);
-      }
-      timeout_ = now_ + dg;
-      plan_nodes_ = m.n;
-    }
-    nav_.goal = goals_.front();
+    const std::int64_t active =
+        queue_.advance(std::hypot(first.x - cur.x, first.y - cur.y) < GoalPlanner::kGoalRadius, now_, nav_, [&](std::uint32_t goal) {
+          dev_->update_graph(m.links, m.nl, m.n);
+          dev_->shortest_paths(m.current);
+          plan_nodes_ = m.n;
+          return dev_->read_distance(goal);
+        });
+    if (active < 0) return write_nav(u);
+    nav_.goal = active;
     write_nav(u);  // the host's fields; the kernel then writes the waypoint's
-    dev_->enqueue_waypoint(m.nodes, m.n, plan_nodes_, goals_.front(), m.current, nav_buf_.mem());
+    dev_->enqueue_waypoint(m.nodes, m.n, plan_nodes_, std::uint32_t(active), m.current, nav_buf_.mem());
   }
   void write_nav(OpenClUnit& u) {
     msg_ = NavMsg{nav_.goal, nav_.waypoint, nav_.subgoal_distance, nav_.subgoal_bearing, nav_.goals_set, nav_.reached, nav_.timed_out,
@@ -298,8 +284,7 @@ class MapUpdateOpenCl final : public BlockImpl {
   int goal_every_;
   std::unique_ptr<MapUpdateDevice> dev_;
   double now_ = 0;
-  std::vector<std::uint32_t> goals_;
-  std::optional<double> timeout_;
+  GoalQueue queue_;  // GoalPlanner's bookkeeping; the paths come from the device
   std::size_t plan_nodes_ = 0;  // nodes of the last plan's predecessor array
   NavigationState nav_;
   DeviceArray nav_buf_;  // the NavMsg between frames (the waypoint kernel writes into it)

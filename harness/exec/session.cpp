@@ -136,7 +136,11 @@ json run_session(Algorithm& algo, const Platform& platform, const Mapping& mappi
     s["units"][u->id()] = d;
   }
   json algo_summary = algo.summary();
-  for (auto it = algo_summary.begin(); it != algo_summary.end(); ++it) s[it.key()] = it.value();
+  // The algorithm's counts describe its last run; where one shares a name with a session key (both
+  // algorithms count "frames"), the session's protocol value stays, since --resume and the report
+  // read it, and the algorithm's goes under "last_run_<key>".
+  for (auto it = algo_summary.begin(); it != algo_summary.end(); ++it)
+    s[s.contains(it.key()) ? "last_run_" + it.key() : it.key()] = it.value();
   if (trace.dropped()) s["trace_events_dropped"] = trace.dropped();
 
   json prof = stats.profile_json();

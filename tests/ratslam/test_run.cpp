@@ -13,6 +13,7 @@
 #include "harness/exec/session.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/json.hpp"
+#include "harness/util/signal.hpp"
 
 namespace adequa::ratslam {
 namespace {
@@ -109,6 +110,58 @@ TEST(RatslamRun, OutputsAndSessionThroughTheExecutor) {
   // FB4 planned towards goals at earlier experiences every 100 frames.
   ASSERT_TRUE(s.contains("goals"));
   EXPECT_GE(s["goals"]["set"].get<int>(), 1);
+  fs::remove_all(out);
+}
+
+// An algorithm's own summary counts frames too (those of its last run). When a run is interrupted
+// part-way, that count must not replace the session's protocol frames in summary.json, or
+// --resume refuses the folder ("frames: found 363, expected 1000") — the full reproduction met
+// exactly this on HOOFR-SLAM's accel step.
+TEST(RatslamRun, InterruptedSessionResumesWithTheProtocolFrames) {
+  struct InterruptAt final : Observer {
+    int run;
+    std::int64_t frame;
+    InterruptAt(int r, std::int64_t f) : run(r), frame(f) {}
+    void on_frame_end(int r, std::int64_t f) override {
+      if (r == run && f == frame) request_interrupt();
+    }
+  };
+  fs::path out = fs::temp_directory_path() / ("ratslam_resume_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  Platform p = Platform::local_default(false);
+  auto options = [&](bool resume) {
+    SessionOptions so;
+    so.exec.frames = 40;
+    so.exec.warmup = 5;
+    so.exec.runs = 3;
+    so.exec.progress = false;
+    so.out = out;
+    so.name = "ratslam";
+    so.mode = "cpu";
+    so.trace = false;
+    so.resume = resume;
+    return so;
+  };
+  {
+    RatSlamAlgorithm algo(load_config("new_college", "", json{}), world());
+    InterruptAt stop(1, 17);
+    SessionOptions so = options(false);
+    so.extra.push_back(&stop);
+    EXPECT_THROW(run_session(algo, p, mapping_for_mode("cpu", algo, p), so), Interrupted);
+    clear_interrupt();
+  }
+  json first = load_json_file(out / "summary.json");
+  EXPECT_TRUE(first["interrupted"].get<bool>());
+  EXPECT_EQ(first["frames"], 40);
+  EXPECT_EQ(first["runs_complete"], 1);
+  ASSERT_TRUE(first.contains("last_run_frames"));
+  EXPECT_GT(first["last_run_frames"].get<int>(), 0);  // RatSLAM's own count includes the warm-up
+  RatSlamAlgorithm algo(load_config("new_college", "", json{}), world());
+  json s = run_session(algo, p, mapping_for_mode("cpu", algo, p), options(true));
+  EXPECT_FALSE(s["interrupted"].get<bool>());
+  EXPECT_EQ(s["runs_complete"], 3);
+  EXPECT_EQ(s["resumed_from_run"], 1);
+  EXPECT_EQ(s["frames"], 40);
   fs::remove_all(out);
 }
 

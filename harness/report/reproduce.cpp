@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <optional>
 #include <cmath>
 #include <fstream>
 
@@ -333,9 +334,43 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
         const std::size_t eta_i = eta.find(st.id, mode);
         bool resume_here = false;
         int first_run = 0;
+        // The partitioner's mapping comes from the other mappings' measured times; when any of
+        // them was run again since, it is solved again, and complete runs of it are kept only if
+        // it still assigns every block to the same unit.
+        std::optional<Mapping> partitioned;
+        std::string partition_brief;
+        auto solve_partitioned = [&](const Algorithm& algo) {
+          MeasuredProfile mp = measured_profile(sdir, st.modes, out);
+          if (mp.used.empty()) throw std::runtime_error("no complete run of another mapping to take block times from");
+          partition::BuildOptions bo;
+          bo.profile_where = (sdir / "measured.profile.json").string();
+          mp.profile.save(bo.profile_where);
+          partition::Problem p = partition::build_problem(algo.graph(), mp.profile, platform, bo);
+          partition::Options po;
+          po.model = partition::parse_model(st.partition_model);
+          po.objective = partition::parse_objective(st.partition_objective);
+          po.solver = pick_solver(p, po);
+          partition::Summary s = partition::solve(p, po);
+          json mj = partition::mapping_json(p, s, po, {{"profile", bo.profile_where}, {"measured_from", mp.used}, {"platform", platform_source}});
+          write_file_atomic(sdir / "partitioned.mapping.json", dump_pretty(mj));
+          partitioned = Mapping::from_json(mj, (sdir / "partitioned.mapping.json").string());
+          partition_brief = s.BriefReport();
+        };
         if (o.resume && fs::exists(dir)) {
           RunFolder rf = read_run_folder(dir, mode, out);
-          if (rf.status == "complete" && rf.runs_requested == eo.runs && rf.summary.value("warmup", -1) == eo.warmup) {
+          bool same_mapping = true;
+          if (mode == "partitioned" && rf.status == "complete") {
+            try {
+              solve_partitioned(*AlgorithmRegistry::instance().get(st.algorithm).create(ao));
+              json now(partitioned->assignment);
+              same_mapping = rf.summary.contains("assignment") && rf.summary["assignment"] == now;
+              if (!same_mapping)
+                say(st.id + ": partitioner: the mapping changed since the kept runs (the other mappings were run again): running it again");
+            } catch (const std::exception&) {
+              same_mapping = false;  // the step below reports the failure
+            }
+          }
+          if (rf.status == "complete" && same_mapping && rf.runs_requested == eo.runs && rf.summary.value("warmup", -1) == eo.warmup) {
             eta.set_runs(eta_i, 0);
             step_done(st.id + ": " + mode, t0, "kept (complete)", "reused", {{"runs_kept", rf.complete_runs}});
             continue;
@@ -368,21 +403,9 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
             }
             mapping = *m;
           } else if (mode == "partitioned") {
-            MeasuredProfile mp = measured_profile(sdir, st.modes, out);
-            if (mp.used.empty()) throw std::runtime_error("no complete run of another mapping to take block times from");
-            partition::BuildOptions bo;
-            bo.profile_where = (sdir / "measured.profile.json").string();
-            mp.profile.save(bo.profile_where);
-            partition::Problem p = partition::build_problem(algo->graph(), mp.profile, platform, bo);
-            partition::Options po;
-            po.model = partition::parse_model(st.partition_model);
-            po.objective = partition::parse_objective(st.partition_objective);
-            po.solver = pick_solver(p, po);
-            partition::Summary s = partition::solve(p, po);
-            json mj = partition::mapping_json(p, s, po, {{"profile", bo.profile_where}, {"measured_from", mp.used}, {"platform", platform_source}});
-            write_file_atomic(sdir / "partitioned.mapping.json", dump_pretty(mj));
-            mapping = Mapping::from_json(mj, (sdir / "partitioned.mapping.json").string());
-            say(st.id + ": partitioner: " + s.BriefReport());
+            if (!partitioned) solve_partitioned(*algo);
+            mapping = *partitioned;
+            say(st.id + ": partitioner: " + partition_brief);
           } else {
             mapping = mapping_for_mode(mode, *algo, platform);
           }

@@ -598,6 +598,30 @@ TEST(ReportCommand, InterruptKeepsCompleteRunsAndResumeFinishes) {
   EXPECT_NE(md2.find("| 1 | `" + log["invocations"][0]["command"].get<std::string>() + "` |"), std::string::npos) << md2;
   EXPECT_NE(md2.find("| interrupted |"), std::string::npos);
   EXPECT_EQ(md2.find("**interrupted**"), std::string::npos);  // the last invocation completed
+
+  // The partitioner's mapping is solved again on --resume: complete runs of it are kept only while
+  // it assigns the blocks as those runs did (here the kept runs are made to disagree, as when the
+  // other mappings were run again and their times moved the optimum).
+  fs::path ps = out / "ratslam" / "partitioned" / "summary.json";
+  json stale = adequa::load_json_file(ps);
+  const json solved = stale["assignment"];
+  stale["assignment"][stale["assignment"].begin().key()] = "a unit of another mapping";
+  adequa::write_file_atomic(ps, adequa::dump_pretty(stale));
+  Result third = run_adequa(args + " --resume");
+  ASSERT_EQ(third.code, 0) << third.err;
+  EXPECT_NE(third.err.find("the mapping changed since the kept runs"), std::string::npos) << third.err;
+  log = adequa::load_json_file(out / "reproduce_log.json");
+  ASSERT_EQ(log["invocations"].size(), 3u);
+  for (const auto& st : log["invocations"][2]["steps"]) {
+    if (st["step"] == "ratslam: partitioned") {
+      EXPECT_EQ(st["action"], "ran") << st.dump();
+    }
+    if (st["step"] == "ratslam: cpu") {
+      EXPECT_EQ(st["action"], "reused") << st.dump();
+    }
+  }
+  EXPECT_EQ(adequa::load_json_file(ps)["assignment"], solved);
+  EXPECT_EQ(adequa::load_json_file(ps)["runs_complete"], 4);
 }
 
 // On a terminal the progress line names the step (study, mapping, run k/n) and the time left; off

@@ -1,5 +1,6 @@
 #include "harness/report/reproduce_log.hpp"
 
+#include <map>
 #include <time.h>
 
 #include <chrono>
@@ -91,6 +92,29 @@ std::size_t first_current_invocation(const json& log) {
   return first;
 }
 
+ResultsTime results_time(const json& log) {
+  const json& inv = log["invocations"];
+  std::map<std::string, double> per_step;
+  for (std::size_t i = first_current_invocation(log); i < inv.size(); ++i)
+    for (const auto& s : inv[i].value("steps", json::array())) {
+      if (s.value("action", "") != "ran") continue;
+      const std::string step = s.value("step", std::string("?"));
+      const double w = s.value("wall_s", 0.0);
+      // A step that kept runs from earlier continues the earlier attempts; one that kept none
+      // started again, and what ran before it no longer counts.
+      if (s.contains("runs_kept") && !s["runs_kept"].empty())
+        per_step[step] += w;
+      else
+        per_step[step] = w;
+    }
+  ResultsTime r;
+  for (const auto& [step, w] : per_step) {
+    r.total_s += w;
+    r.per_study_s[step.substr(0, step.find(':'))] += w;
+  }
+  return r;
+}
+
 std::string log_markdown(const json& log) {
   const json& inv = log["invocations"];
   if (inv.empty()) return "";
@@ -115,6 +139,12 @@ std::string log_markdown(const json& log) {
                       ran.empty() ? "—" : cell(fmt::format("{}", fmt::join(ran, ", "))), reused.empty() ? "—" : cell(fmt::format("{}", fmt::join(reused, ", "))));
   }
   md += fmt::format("\nTotal wall time of the {} invocation(s) that made these results: {} ({:.1f} s).\n\n", counted, human_duration(total), total);
+  const ResultsTime rt = results_time(log);
+  std::string studies;
+  for (const auto& [study, w] : rt.per_study_s) studies += fmt::format("; {} {}", study, human_duration(w));
+  md += fmt::format("Time the results in this folder took to make: {} ({:.1f} s{}) — each step's last run, with the earlier parts it resumed; "
+                    "steps redone later, and reused ones, are not counted.\n\n",
+                    human_duration(rt.total_s), rt.total_s, studies);
   md += "| # | step | status | runs run here | runs kept from earlier | wall s |\n|---:|---|---|---|---|---:|\n";
   for (std::size_t i = first; i < inv.size(); ++i)
     for (const auto& s : inv[i].value("steps", json::array())) {

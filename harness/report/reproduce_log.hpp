@@ -5,6 +5,7 @@
 // earlier, and whether it completed, was interrupted or failed. Rewritten atomically after every
 // step, so an invocation killed outright stays in the log as "running" (never finished).
 #include <filesystem>
+#include <map>
 #include <string>
 
 #include "harness/util/json.hpp"
@@ -38,6 +39,15 @@ class ReproduceLog {
 // --only redid every step, so the ones before it are superseded. Returns the index (0-based into
 // invocations) of the first invocation that still counts.
 std::size_t first_current_invocation(const json& log);
+
+// The wall time of the steps whose results are in the folder now: for each step, the invocation
+// that last ran it, plus the earlier attempts it continued (a resumed step keeps their runs); a
+// step run again from scratch drops what ran before. Per study ("ratslam: cpu" → ratslam) too.
+struct ResultsTime {
+  double total_s = 0;
+  std::map<std::string, double> per_study_s;
+};
+ResultsTime results_time(const json& log);
 
 // The "How this was made" part of report.md for a log: the commands, a table of invocations
 // (started, ended, wall time, status, what ran, what was reused), the total wall time, and the

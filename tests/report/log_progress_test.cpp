@@ -61,6 +61,22 @@ TEST(ReproduceLog, KeepsEveryInvocationAndSaysWhatEachRanAndReused) {
   EXPECT_NE(md.find("| complete | ratslam: multicore | ratslam: cpu |"), std::string::npos) << md;
   EXPECT_NE(md.find("Total wall time of the 2 invocation(s)"), std::string::npos) << md;
   EXPECT_NE(md.find("| 2 | ratslam: multicore | complete (resumed) | 1 2 3 | 0 |"), std::string::npos) << md;
+  // The time the results took: cpu 2.0 s (reused later) + multicore 1.0 s + its resumed 1.5 s.
+  EXPECT_DOUBLE_EQ(results_time(j).total_s, 4.5);
+  EXPECT_DOUBLE_EQ(results_time(j).per_study_s.at("ratslam"), 4.5);
+  EXPECT_NE(md.find("Time the results in this folder took to make: 5 s (4.5 s; ratslam 5 s)"), std::string::npos) << md;
+  // A step run again from scratch (nothing kept) replaces what ran of it before; a study apart
+  // is counted apart.
+  {
+    ReproduceLog log(out, {{"command", "adequa reproduce --runs 4 --resume"}, {"resume", true}, {"only", json::array()}});
+    log.step({{"step", "ratslam: multicore"}, {"status", "complete"}, {"action", "ran"}, {"wall_s", 3.0}, {"runs_run", {0, 1, 2, 3}}});
+    log.step({{"step", "hoofr: cpu"}, {"status", "complete"}, {"action", "ran"}, {"wall_s", 7.0}, {"runs_run", {0, 1, 2, 3}}});
+    log.finish("complete");
+  }
+  j = load_reproduce_log(out);
+  EXPECT_DOUBLE_EQ(results_time(j).total_s, 12.0);
+  EXPECT_DOUBLE_EQ(results_time(j).per_study_s.at("ratslam"), 5.0);
+  EXPECT_DOUBLE_EQ(results_time(j).per_study_s.at("hoofr"), 7.0);
 
   // A later run without --resume redoes everything: the earlier invocations are superseded and
   // not counted in the total.
@@ -69,9 +85,9 @@ TEST(ReproduceLog, KeepsEveryInvocationAndSaysWhatEachRanAndReused) {
     log.finish("failed", "no dataset");
   }
   j = load_reproduce_log(out);
-  EXPECT_EQ(first_current_invocation(j), 2u);
+  EXPECT_EQ(first_current_invocation(j), 3u);
   md = log_markdown(j);
-  EXPECT_NE(md.find("superseded by #3"), std::string::npos) << md;
+  EXPECT_NE(md.find("superseded by #4"), std::string::npos) << md;
   EXPECT_NE(md.find("failed: no dataset"), std::string::npos) << md;
   EXPECT_NE(md.find("Total wall time of the 1 invocation(s)"), std::string::npos) << md;
   // Not a log: a clear error naming the file.

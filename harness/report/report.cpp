@@ -171,6 +171,7 @@ double value_at(const std::map<std::int64_t, double>& m, std::int64_t frame) {
 struct StudyFacts {
   std::string id, title;
   double frame_cpu = NAN, frame_multi = NAN, multi_acc = NAN;
+  std::map<std::string, double> frame_by_mapping;  // every usable mapping, same blocks as frame_cpu
   double first_q = NAN, last_q = NAN;  // mean ms per frame in the first and last quarter (cpu)
   std::string growth_label;
   double growth_slope = NAN;           // ms per 1000 x units (sum of blocks)
@@ -489,7 +490,7 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
         md += ok ? "![growth](figures/growth-" + slug(st.id) + ".png)\n\n" : "(plot not drawn; data in `figures/growth-" + slug(st.id) + ".json`)\n\n";
         md += fmt::format("Sum of the blocks: least-squares slope {} ms per 1000 {}; mean {} ms per frame over the first quarter of the frames, {} ms over the last quarter "
                           "(from `{}/records.csv`, run {}).\n\n",
-                          pct(sl * 1000), xlabel, fmt_ms(sf.first_q), fmt_ms(sf.last_q), f.rel, run);
+                          pct(sl * 1000), xlabel == "frame" ? "frames" : xlabel, fmt_ms(sf.first_q), fmt_ms(sf.last_q), f.rel, run);
       }
     }
 
@@ -639,6 +640,8 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       };
       sf.frame_cpu = fc("cpu");
       sf.frame_multi = fc("multicore");
+      for (const auto& [m, folder] : folders)
+        if (double t = fc(m.c_str()); !std::isnan(t)) sf.frame_by_mapping[m] = t;
       sf.multi_acc = acceleration_pct(sf.frame_multi, sf.frame_cpu);
       auto ai = folders.find("accel");
       sf.accel_status = ai == folders.end() ? "not in the plan" : ai->second.status + (ai->second.reason.empty() ? "" : ": " + ai->second.reason);
@@ -671,16 +674,25 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
     if (!std::isnan(f.first_q) && f.first_q > 0) {
       double ratio = f.last_q / f.first_q;
       md += fmt::format("Cost over the run: {} ms per frame in the first quarter, {} ms in the last ({}×; slope {} ms per 1000 {}) — {}. ", fmt_ms(f.first_q),
-                        fmt_ms(f.last_q), fmt::format("{:.2f}", ratio), pct(f.growth_slope), f.growth_label,
+                        fmt_ms(f.last_q), fmt::format("{:.2f}", ratio), pct(f.growth_slope), f.growth_label == "frame" ? "frames" : f.growth_label,
                         ratio > 1.25 ? "it grows" : ratio < 0.8 ? "it falls" : "it stays about flat");
     }
     if (!std::isnan(f.frame_cpu))
-      md += fmt::format("Against the paper's 33 ms real-time budget: {} ms per frame on one core ({}). ", fmt_ms(f.frame_cpu),
+      md += fmt::format("Against the paper's 33 ms real-time budget: {} ms per frame on one core ({})", fmt_ms(f.frame_cpu),
                         f.frame_cpu <= 33 ? "met" : "missed");
+    if (!f.frame_by_mapping.empty()) {
+      auto best = std::min_element(f.frame_by_mapping.begin(), f.frame_by_mapping.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+      if (best->first != "cpu" || std::isnan(f.frame_cpu))
+        md += fmt::format("{}{} ms under the {} mapping, the fastest here ({})", std::isnan(f.frame_cpu) ? "Against the paper's 33 ms real-time budget: " : "; ",
+                          fmt_ms(best->second), best->first, best->second <= 33 ? "met" : "missed");
+      md += ". ";
+    } else if (!std::isnan(f.frame_cpu)) {
+      md += ". ";
+    }
     if (!f.accel_rows.empty()) {
-      md += "CPU+accelerator vs multi-core per row:";
-      for (const auto& [r, a] : f.accel_rows) md += fmt::format(" {} {} %;", r, pct(a));
-      md += " ";
+      std::vector<std::string> rows_acc;
+      for (const auto& [r, a] : f.accel_rows) rows_acc.push_back(fmt::format("{} {} %", r, pct(a)));
+      md += fmt::format("CPU+accelerator vs multi-core per row: {}. ", fmt::join(rows_acc, ", "));
     } else {
       md += "The accelerator conclusion (\"the GPU pays off for image/matching blocks, not the sequential map blocks\") cannot be tested here: CPU+accelerator " +
             f.accel_status + ". ";

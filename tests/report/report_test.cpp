@@ -459,6 +459,8 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
   for (const char* h : {"## Table I", "## Table IV", "## Table V", "## Predicted (partitioner) versus measured", "## Fig. 7", "## Growth",
                         "## CPU load", "## Power", "# Discussion"})
     EXPECT_NE(md.find(h), std::string::npos) << h;
+  // The discussion weighs each study against the paper's 33 ms budget, from the tables' times.
+  EXPECT_NE(md.find("Against the paper's 33 ms real-time budget: "), std::string::npos) << md;
   // The CPU+accelerator column says why it is empty until the algorithm has an accelerator mapping.
   json rep = adequa::load_json_file(out / "reproduce.json");
   const json& accel = rep["studies"]["ratslam"]["mappings"]["accel"];

@@ -339,6 +339,7 @@ void check_traceable(const fs::path& out) {
   // Every measured cell of every table names its records and runs; recomputing it from that
   // file gives the cell's value.
   int checked = 0;
+  std::map<std::string, RunFolder> folders;  // a full-protocol records.csv is 20 MB: read each once
   for (const auto& e : fs::directory_iterator(out / "tables")) {
     if (e.path().extension() != ".json") continue;
     json t = adequa::load_json_file(e.path());
@@ -349,7 +350,9 @@ void check_traceable(const fs::path& out) {
         fs::path rec = out / c["source"]["records"].get<std::string>();
         ASSERT_TRUE(fs::exists(rec)) << rec;
         fs::path dir = rec.parent_path();
-        RunFolder rf = read_run_folder(dir, c["column"], out);
+        auto it = folders.find(dir.string());
+        if (it == folders.end()) it = folders.emplace(dir.string(), read_run_folder(dir, c["column"], out)).first;
+        const RunFolder& rf = it->second;
         std::vector<std::string> blocks = c["source"]["blocks"].get<std::vector<std::string>>();
         Cell again = block_time_cell(rf, blocks);
         EXPECT_NEAR(again.mean, c["mean_ms"].get<double>(), 1e-9);
@@ -364,10 +367,16 @@ void check_traceable(const fs::path& out) {
 // and recomputing it from them gives the same value.
 void check_figures_traceable(const fs::path& out) {
   int checked = 0;
+  std::map<std::string, RunFolder> folders;
+  auto folder = [&](const fs::path& dir, const std::string& mode) -> const RunFolder& {
+    auto it = folders.find(dir.string());
+    if (it == folders.end()) it = folders.emplace(dir.string(), read_run_folder(dir, mode, out)).first;
+    return it->second;
+  };
   json fig = adequa::load_json_file(out / "figures" / "fig7-ratslam.json");
   auto again = [&](const json& src) {
     fs::path rec = out / src["records"].get<std::string>();
-    RunFolder rf = read_run_folder(rec.parent_path(), rec.parent_path().filename().string(), out);
+    const RunFolder& rf = folder(rec.parent_path(), rec.parent_path().filename().string());
     EXPECT_EQ(json(rf.complete_runs), src["runs"]);
     return block_time_cell(rf, src["blocks"].get<std::vector<std::string>>()).mean;
   };
@@ -387,7 +396,7 @@ void check_figures_traceable(const fs::path& out) {
   {
     json gj = adequa::load_json_file(out / "figures" / "growth-ratslam.json");
     fs::path rec = out / gj["source"]["records"].get<std::string>();
-    RunFolder rf = read_run_folder(rec.parent_path(), rec.parent_path().filename().string(), out);
+    const RunFolder& rf = folder(rec.parent_path(), rec.parent_path().filename().string());
     int run = gj["source"]["run"].get<int>();
     for (const auto& s : gj["series"]) {
       std::map<std::int64_t, double> per_frame;
@@ -414,7 +423,7 @@ void check_figures_traceable(const fs::path& out) {
     ASSERT_EQ(f.size(), 10u) << line;
     if (f[4].empty()) continue;
     fs::path rec = out / f[8];
-    RunFolder rf = read_run_folder(rec.parent_path(), f[0], out);
+    const RunFolder& rf = folder(rec.parent_path(), f[0]);
     std::string runs_txt = f[9].substr(1, f[9].size() - 2);
     std::vector<int> runs;
     for (std::size_t a = 0; a < runs_txt.size();) {
@@ -447,6 +456,32 @@ void check_figures_traceable(const fs::path& out) {
     }
   }
   EXPECT_GT(checked, 0);
+}
+
+// The reference results checked into the repository trace to the records checked in beside
+// them: every table cell and figure bar recomputes from its records.csv. The full-protocol
+// folder keeps its records xz-compressed; they are unpacked into a copy.
+TEST(ReportReference, CheckedInResultsTraceToTheirRecords) {
+  const fs::path quick = fs::path(ADEQUA_SOURCE_DIR) / "results" / "reference";
+  ASSERT_TRUE(fs::exists(quick / "report.md"));
+  check_traceable(quick);
+  check_figures_traceable(quick);
+  const fs::path full = fs::path(ADEQUA_SOURCE_DIR) / "results" / "reference-full";
+  ASSERT_TRUE(fs::exists(full / "report.md"));
+  if (std::system("xz --version >/dev/null 2>&1") != 0) GTEST_SKIP() << "needs xz to unpack results/reference-full's records";
+  const fs::path copy = tmp_root() / "reference-full";
+  fs::remove_all(copy);
+  fs::copy(full, copy, fs::copy_options::recursive);
+  int unpacked = 0;
+  for (const auto& e : fs::recursive_directory_iterator(copy))
+    if (e.path().filename() == "records.csv.xz") {
+      ASSERT_EQ(std::system(("xz -d '" + e.path().string() + "'").c_str()), 0) << e.path();
+      ++unpacked;
+    }
+  EXPECT_EQ(unpacked, 10);  // 4 mappings x 2 algorithms, and the 2 runs under callgrind
+  check_traceable(copy);
+  check_figures_traceable(copy);
+  fs::remove_all(copy);
 }
 
 TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {

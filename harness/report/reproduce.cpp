@@ -366,8 +366,9 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
               same_mapping = rf.summary.contains("assignment") && rf.summary["assignment"] == now;
               if (!same_mapping)
                 say(st.id + ": partitioner: the mapping changed since the kept runs (the other mappings were run again): running it again");
-            } catch (const std::exception&) {
-              same_mapping = false;  // the step below reports the failure
+            } catch (const std::exception& e) {
+              // Complete runs are never thrown away on a check that could not be made.
+              say(st.id + ": partitioner: could not solve again to check the kept runs (" + e.what() + "); keeping them");
             }
           }
           if (rf.status == "complete" && same_mapping && rf.runs_requested == eo.runs && rf.summary.value("warmup", -1) == eo.warmup) {

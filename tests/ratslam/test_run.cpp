@@ -84,17 +84,22 @@ TEST(RatslamRun, TwoRunsAreIdentical) {
   EXPECT_EQ(cached("cpu").summary, again.summary);
 }
 
+SessionOptions session_options(const fs::path& out, const std::string& mode, std::int64_t frames) {
+  SessionOptions so;
+  so.exec.frames = frames;
+  so.exec.progress = false;
+  so.out = out;
+  so.name = "ratslam";
+  so.mode = mode;
+  so.trace = false;
+  return so;
+}
+
 TEST(RatslamRun, OutputsAndSessionThroughTheExecutor) {
   fs::path out = fs::temp_directory_path() / ("ratslam_session_" + std::to_string(::getpid()));
   fs::remove_all(out);
   RatSlamAlgorithm algo(load_config("new_college", "", json{{"goal_every_frames", 100}}), world());
-  SessionOptions so;
-  so.exec.frames = 300;
-  so.exec.progress = false;
-  so.out = out;
-  so.name = "ratslam";
-  so.mode = "multicore";
-  so.trace = false;
+  SessionOptions so = session_options(out, "multicore", 300);
   Platform p = Platform::local_default(false);
   json s = run_session(algo, p, mapping_for_mode("multicore", algo, p), so);
   for (const char* k : {"templates", "experiences", "links", "loop_closures", "map_error_m", "odometry_error_m"})
@@ -130,15 +135,9 @@ TEST(RatslamRun, InterruptedSessionResumesWithTheProtocolFrames) {
   fs::remove_all(out);
   Platform p = Platform::local_default(false);
   auto options = [&](bool resume) {
-    SessionOptions so;
-    so.exec.frames = 40;
+    SessionOptions so = session_options(out, "cpu", 40);
     so.exec.warmup = 5;
     so.exec.runs = 3;
-    so.exec.progress = false;
-    so.out = out;
-    so.name = "ratslam";
-    so.mode = "cpu";
-    so.trace = false;
     so.resume = resume;
     return so;
   };

@@ -1,6 +1,8 @@
 #include "algorithms/hoofr/loop.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 
 namespace adequa::hoofr {
 
@@ -47,7 +49,11 @@ std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, ThreadPoo
   return process(kf, s);
 }
 
-std::optional<LoopCandidate> LoopDetector::verify(const KeyFrame& q, const KeyFrame& m, LoopSearches& searches) const {
+std::optional<LoopCandidate> LoopDetector::verify(const KeyFrame& q, const KeyFrame& m, LoopSearches& searches, const char** why) const {
+  auto fail = [&](const char* w) {
+    if (why) *why = w;
+    return std::nullopt;
+  };
   std::vector<Descriptor> d;
   for (const MapPoint& p : m.points) d.push_back(p.descriptor);
   const std::vector<Match> ms = searches.bruteforce(d, q.features.descriptors);
@@ -63,7 +69,32 @@ std::optional<LoopCandidate> LoopDetector::verify(const KeyFrame& q, const KeyFr
   o.min_inliers = opts_.min_inliers;
   // PnP in the candidate's camera frame gives the query camera's pose there: T_m^-1 T_q.
   const PnpOutcome r = pnp_ransac(cam_, obj, img, o);
-  if (!r.ok) return std::nullopt;
+  if (!r.ok) return fail("geometry");
+  if (double(r.inliers) < opts_.min_inlier_ratio * double(ms.size())) return fail("geometry");
+  // The query keyframe's own stereo points must land on the match's points: PnP uses only the
+  // match's depth, so a flat repeated facade seen at another place can fit it; the query's
+  // depth is a second, independent measurement of the same geometry.
+  std::vector<int> point_of(q.features.size(), -1);
+  for (std::size_t i = 0; i < q.points.size(); ++i)
+    if (q.points[i].feature >= 0 && std::size_t(q.points[i].feature) < point_of.size()) point_of[std::size_t(q.points[i].feature)] = int(i);
+  const Eigen::Isometry3d tqm = r.pose.inverse();
+  int agree = 0;
+  for (const Match& x : ms) {
+    const Eigen::Vector3d& Xm = m.points[std::size_t(x.query)].camera;
+    const Eigen::Vector3d c = tqm * Xm;
+    if (c.z() <= 0.1) continue;
+    const Keypoint& k = q.features.keypoints[std::size_t(x.train)];
+    const double du = cam_.fx * c.x() / c.z() + cam_.cx - k.x, dv = cam_.fy * c.y() / c.z() + cam_.cy - k.y;
+    if (du * du + dv * dv > verify_.reprojection_px * verify_.reprojection_px) continue;
+    const int pi = point_of[std::size_t(x.train)];
+    if (pi < 0) continue;
+    // Stereo depth error grows as z^2 / (b f): 3 sigma of a 0.5 px disparity error, plus 0.2 m.
+    const Eigen::Vector3d& Xq = q.points[std::size_t(pi)].camera;
+    const double tol = 0.2 + 1.5 * Xq.z() * Xq.z() / cam_.bf();
+    if ((r.pose * Xq - Xm).norm() <= tol) ++agree;
+  }
+  if (agree < opts_.min_inliers_3d) return fail("3d");
+  if (r.pose.translation().norm() > opts_.max_distance_m) return fail("distance");
   LoopCandidate c;
   c.query = q.id;
   c.match = m.id;
@@ -73,9 +104,31 @@ std::optional<LoopCandidate> LoopDetector::verify(const KeyFrame& q, const KeyFr
   return c;
 }
 
+bool LoopDetector::plausible(const Eigen::Isometry3d& measured, const Eigen::Isometry3d& odometry, double path) const {
+  const Eigen::Isometry3d e = odometry.inverse() * measured;
+  const double metres = e.translation().norm();
+  const double deg = Eigen::AngleAxisd(e.linear()).angle() * 180.0 / M_PI;
+  return metres <= opts_.min_drift_m + opts_.max_drift_fraction * path &&
+         deg <= opts_.min_drift_deg + opts_.drift_deg_per_100m * path / 100.0;
+}
+
 std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, LoopSearches& searches) {
   ++stats_.queries;
   const BowVector v = searches.words(kf.features.descriptors);
+  // Dead reckoning of this keyframe.
+  Eigen::Isometry3d reckoned = Eigen::Isometry3d::Identity();
+  double path = 0;
+  if (kf.previous >= 0 && std::size_t(kf.previous) < reckoned_.size()) {
+    reckoned = reckoned_[std::size_t(kf.previous)] * kf.odometry;
+    path = path_[std::size_t(kf.previous)] + kf.odometry.translation().norm();
+  }
+  if (reckoned_.size() <= std::size_t(kf.id)) {
+    reckoned_.resize(std::size_t(kf.id) + 1, Eigen::Isometry3d::Identity());
+    path_.resize(std::size_t(kf.id) + 1, 0.0);
+  }
+  reckoned_[std::size_t(kf.id)] = reckoned;
+  path_[std::size_t(kf.id)] = path;
+
   std::optional<LoopCandidate> out;
   int best = -1;
   double best_score = 0;
@@ -83,8 +136,13 @@ std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, LoopSearc
     const double prev = bow_score(v, *db_.get(stored_.back().id));
     for (const auto& [id, s] : db_.query(v)) {
       const KeyFrame& c = stored_[std::size_t(id)];
-      if (kf.timestamp - c.timestamp < opts_.exclude_seconds) continue;
+      if (kf.timestamp - c.timestamp < opts_.exclude_seconds && path - path_[std::size_t(id)] < opts_.exclude_path_m) continue;
       if (s < opts_.min_score || (prev > 0 && s / prev < opts_.min_normalised)) continue;
+      // Only places the dead reckoning could have drifted from: a closure joins keyframes at
+      // most max_distance_m apart, and the correction is bounded by the drift (plausible()).
+      const double travelled = path - path_[std::size_t(id)];
+      const double apart = (reckoned_[std::size_t(id)].inverse() * reckoned).translation().norm();
+      if (apart > opts_.max_distance_m + opts_.min_drift_m + opts_.max_drift_fraction * travelled) continue;
       if (s > best_score) {
         best_score = s;
         best = id;
@@ -92,26 +150,48 @@ std::optional<LoopCandidate> LoopDetector::process(const KeyFrame& kf, LoopSearc
     }
   }
   if (cooldown_ > 0) --cooldown_;
+  if (last_candidate_ >= 0 && kf.id - last_candidate_ > opts_.group) consistent_ = 0;  // the run of verified candidates broke
   if (best >= 0) {
     ++stats_.candidates;
-    consistent_ = (last_candidate_ >= 0 && std::abs(best - last_candidate_) <= opts_.group) ? consistent_ + 1 : 1;
-    last_candidate_ = best;
-    if (consistent_ >= opts_.consistency) {
-      ++stats_.consistent;
-      out = verify(kf, stored_[std::size_t(best)], searches);
-      if (out) {
-        out->score = best_score;
-        ++stats_.verified;
-        consistent_ = 0;
-        last_candidate_ = -1;
-        cooldown_ = opts_.cooldown;
-      } else {
+    const char* why = "";
+    std::optional<LoopCandidate> c = verify(kf, stored_[std::size_t(best)], searches, &why);
+    if (!c) {
+      ++stats_.rejected;
+      if (std::string(why) == "geometry") ++stats_.rejected_geometry;
+      if (std::string(why) == "3d") ++stats_.rejected_3d;
+      if (std::string(why) == "distance") ++stats_.rejected_distance;
+    } else {
+      const Eigen::Isometry3d measured = pose_from_array(c->z);
+      const Eigen::Isometry3d odometry = reckoned_[std::size_t(best)].inverse() * reckoned;
+      if (!plausible(measured, odometry, path - path_[std::size_t(best)])) {
         ++stats_.rejected;
+        ++stats_.rejected_drift;
+      } else {
+        ++stats_.verified;
+        // The world-frame correction this closure asks for: it moves the dead-reckoned query to
+        // where the match's dead-reckoned pose and the measurement put it.
+        const Eigen::Isometry3d correction = reckoned_[std::size_t(best)] * measured * reckoned.inverse();
+        bool agrees = false;
+        if (consistent_ > 0) {
+          const Eigen::Isometry3d a = last_correction_ * reckoned, b = correction * reckoned;
+          const double dm = (a.translation() - b.translation()).norm();
+          const double dd = Eigen::AngleAxisd((a.linear().transpose() * b.linear())).angle() * 180.0 / M_PI;
+          agrees = dm <= opts_.consistent_m && dd <= opts_.consistent_deg;
+          if (!agrees) ++stats_.rejected_inconsistent;
+        }
+        consistent_ = agrees ? consistent_ + 1 : 1;
+        last_correction_ = correction;
+        last_candidate_ = kf.id;
+        if (consistent_ >= opts_.consistency) {
+          ++stats_.consistent;
+          out = c;
+          out->score = best_score;
+          consistent_ = 0;
+          last_candidate_ = -1;
+          cooldown_ = opts_.cooldown;
+        }
       }
     }
-  } else {
-    consistent_ = 0;
-    last_candidate_ = -1;
   }
   db_.add(kf.id, v);
   if (int(stored_.size()) != kf.id) stored_.resize(std::size_t(kf.id));

@@ -120,8 +120,8 @@ class CpuSearches final : public TrackerSearches {
               const cv::Mat& ri, ThreadPool* pool)
       : cam_(cam), o_(o), left_(left), right_(right), li_(li), ri_(ri), pool_(pool) {}
   std::vector<StereoMatch> stereo() override { return match_stereo(left_, *right_, li_, ri_, cam_.fx, o_.stereo, pool_); }
-  std::vector<Match> grid(const std::vector<Descriptor>& qd, const std::vector<cv::Point2f>& qp) override {
-    FeatureGrid grid(left_.keypoints, left_.width, left_.height, o_.grid_cell);
+  std::vector<Match> grid(const std::vector<Descriptor>& qd, const std::vector<cv::Point2f>& qp, int cell) override {
+    FeatureGrid grid(left_.keypoints, left_.width, left_.height, cell);
     return match_grid(qd, qp, left_, grid, o_.match, pool_);
   }
   std::vector<Match> bruteforce(const std::vector<Descriptor>& qd) override { return match_bruteforce(qd, left_.descriptors, o_.match, pool_); }
@@ -166,24 +166,9 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
   }
 
   // hoofr.md §3.5 step 2: constant-velocity prediction, projection of the local map's points,
-  // grid-restricted search around each projection with the ratio test.
+  // grid-restricted search around each projection with the ratio test, EPnP-RANSAC.
   const Eigen::Isometry3d predicted = last_ * velocity_;
-  const Eigen::Isometry3d tcw = predicted.inverse();
-  std::vector<const MapPoint*> candidates;
-  std::vector<Descriptor> qd;
-  std::vector<cv::Point2f> qp;
   const int first = std::max(0, int(keyframes_.size()) - opts_.local_keyframes);
-  for (int k = first; k < int(keyframes_.size()); ++k)
-    for (const MapPoint& p : keyframes_[std::size_t(k)].points) {
-      const Eigen::Vector3d c = tcw * p.world;
-      if (c.z() <= 0.1) continue;
-      const double u = cam_.fx * c.x() / c.z() + cam_.cx, v = cam_.fy * c.y() / c.z() + cam_.cy;
-      if (u < 0 || v < 0 || u >= left.width || v >= left.height) continue;
-      candidates.push_back(&p);
-      qd.push_back(p.descriptor);
-      qp.emplace_back(float(u), float(v));
-    }
-  std::vector<Match> matches = searches.grid(qd, qp);
   auto build = [&](const std::vector<Match>& ms, const std::vector<const MapPoint*>& src, std::vector<cv::Point3f>& obj,
                    std::vector<cv::Point2f>& img) {
     obj.clear();
@@ -195,14 +180,65 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
       img.emplace_back(k.x, k.y);
     }
   };
-  std::vector<cv::Point3f> obj;
-  std::vector<cv::Point2f> img;
-  build(matches, candidates, obj, img);
-  PnpOutcome pnp = pnp_ransac(cam_, obj, img, opts_);
-  r.matches = int(matches.size());
+  // A pose is trusted when PnP keeps enough inliers and they are a fair share of the matches:
+  // a wrong pose found in a set of mostly wrong matches (a missed prediction at the start of a
+  // turn, repeated facade textures) keeps a handful of inliers out of hundreds (measured: 21 of
+  // 249 at frame 427 of block-l1-f500-v8-laps-n1-s7, 2.3 m off, where the right pose keeps ~800).
+  auto trusted = [&](const PnpOutcome& p, int matches, int needed) {
+    return p.ok && p.inliers >= needed && double(p.inliers) >= opts_.min_inlier_ratio * double(matches);
+  };
+  struct Attempt {
+    PnpOutcome pnp;
+    int matches = 0;
+  };
+  // Projection search around a pose with cells of `cell` pixels, then PnP.
+  auto attempt = [&](const Eigen::Isometry3d& around, int cell) {
+    const Eigen::Isometry3d tcw = around.inverse();
+    std::vector<const MapPoint*> candidates;
+    std::vector<Descriptor> qd;
+    std::vector<cv::Point2f> qp;
+    for (int k = first; k < int(keyframes_.size()); ++k)
+      for (const MapPoint& p : keyframes_[std::size_t(k)].points) {
+        const Eigen::Vector3d c = tcw * p.world;
+        if (c.z() <= 0.1) continue;
+        const double u = cam_.fx * c.x() / c.z() + cam_.cx, v = cam_.fy * c.y() / c.z() + cam_.cy;
+        if (u < 0 || v < 0 || u >= left.width || v >= left.height) continue;
+        candidates.push_back(&p);
+        qd.push_back(p.descriptor);
+        qp.emplace_back(float(u), float(v));
+      }
+    const std::vector<Match> matches = searches.grid(qd, qp, cell);
+    std::vector<cv::Point3f> obj;
+    std::vector<cv::Point2f> img;
+    build(matches, candidates, obj, img);
+    Attempt a;
+    a.pnp = pnp_ransac(cam_, obj, img, opts_);
+    a.matches = int(matches.size());
+    return a;
+  };
+  Attempt best = attempt(predicted, opts_.grid_cell);
+  const bool weak = !trusted(best.pnp, best.matches, opts_.min_tracked) ||
+                    (last_inliers_ > 0 && double(best.pnp.inliers) < opts_.weak_fraction * double(last_inliers_));
+  if (weak) {
+    // The prediction missed (a turn starting, a speed change): search wider around it, then
+    // again with the normal cells around the pose that the wide search found. The attempt
+    // with the most inliers wins.
+    const Attempt wide = attempt(predicted, opts_.grid_cell * opts_.wide_cell_factor);
+    if (wide.pnp.ok) {
+      const Attempt guided = attempt(wide.pnp.pose, opts_.grid_cell);
+      const Attempt& w = guided.pnp.ok && guided.pnp.inliers >= wide.pnp.inliers ? guided : wide;
+      if (!trusted(best.pnp, best.matches, opts_.min_tracked) || w.pnp.inliers > best.pnp.inliers) best = w;
+    }
+  }
+  PnpOutcome pnp = best.pnp;
+  pnp.ok = trusted(best.pnp, best.matches, opts_.min_tracked);
+  r.matches = best.matches;
   bool relocalised = false;
   if (!pnp.ok) {
-    // Relocalisation: brute-force matching against the last keyframes, no prediction.
+    // Relocalisation: brute-force matching against the last keyframes, no prediction. Without a
+    // prediction to confirm it the pose needs more inliers.
+    std::vector<cv::Point3f> obj;
+    std::vector<cv::Point2f> img;
     for (int k = int(keyframes_.size()) - 1; k >= first && !pnp.ok; --k) {
       std::vector<const MapPoint*> src;
       std::vector<Descriptor> d;
@@ -212,9 +248,12 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
       }
       std::vector<Match> ms = searches.bruteforce(d);
       build(ms, src, obj, img);
-      pnp = pnp_ransac(cam_, obj, img, opts_);
-      r.matches = int(ms.size());
-      relocalised = pnp.ok;
+      const PnpOutcome p = pnp_ransac(cam_, obj, img, opts_);
+      if (trusted(p, int(ms.size()), opts_.min_relocalised)) {
+        pnp = p;
+        r.matches = int(ms.size());
+        relocalised = true;
+      }
     }
   }
   r.inliers = pnp.inliers;
@@ -241,9 +280,14 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
   // here is the inlier count of the first frame tracked after the keyframe was made (the same
   // local map, one frame of motion): the rule then fires when tracking has lost a quarter of
   // what it had just after the keyframe.
+  //
+  // A view that has turned keyframe_rotation_deg from the reference keyframe also makes one: in
+  // a turn the local map leaves the image faster than the inlier count says.
   if (pnp.ok && reference_tracked_ < 0) reference_tracked_ = pnp.inliers;
+  const double turned = Eigen::AngleAxisd((ref->pose.inverse() * r.pose).linear()).angle() * 180.0 / M_PI;
   const bool due = frame - last_keyframe_frame_ >= opts_.keyframe_interval ||
-                   (reference_tracked_ > 0 && double(pnp.inliers) < opts_.keyframe_ratio * double(reference_tracked_));
+                   (reference_tracked_ > 0 && double(pnp.inliers) < opts_.keyframe_ratio * double(reference_tracked_)) ||
+                   turned >= opts_.keyframe_rotation_deg;
   if (stereo && int(pts.size()) >= opts_.min_inliers && ((pnp.ok && due) || !pnp.ok)) {
     add_keyframe(frame, ts, r.pose, left, std::move(pts));
     r.new_keyframe = true;
@@ -253,6 +297,7 @@ FrameResult Tracker::track(std::int64_t frame, double ts, const FeatureSet& left
   r.relative = ref->pose.inverse() * r.pose;
   velocity_ = last_.inverse() * r.pose;
   last_ = r.pose;
+  last_inliers_ = pnp.ok ? pnp.inliers : 0;
   return r;
 }
 

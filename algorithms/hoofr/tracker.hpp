@@ -59,7 +59,17 @@ struct TrackerOptions {
   double reprojection_px = 2.0;
   double confidence = 0.99;
   int ransac_iterations = 200;
-  int min_inliers = 15;
+  int min_inliers = 15;         // PnP-RANSAC's floor (loop verification raises it)
+  // Tracking (issue 16): a pose is accepted only with at least min_tracked inliers that are at
+  // least min_inlier_ratio of the matches PnP saw; a frame whose first search keeps fewer than
+  // weak_fraction of the previous frame's inliers is searched again with cells of
+  // wide_cell_factor x grid_cell around the prediction, then once more around that pose.
+  int min_tracked = 30;
+  double min_inlier_ratio = 0.25;
+  double weak_fraction = 0.5;
+  int wide_cell_factor = 3;
+  int min_relocalised = 50;     // brute-force relocalisation needs more (ORB-SLAM2 asks 50)
+  double keyframe_rotation_deg = 10;  // a keyframe when the view turned this far from the reference
   int keyframe_interval = 10;  // frames (1 s at 10 Hz)
   double keyframe_ratio = 0.75;
   double max_depth_baselines = 0;  // 0: keep all points; ThDepth = 40 marks far points
@@ -86,8 +96,9 @@ class TrackerSearches {
   virtual ~TrackerSearches() = default;
   // Stereo matches between the frame's left and right features.
   virtual std::vector<StereoMatch> stereo() = 0;
-  // Each query descriptor against the left features near its predicted position (ratio test).
-  virtual std::vector<Match> grid(const std::vector<Descriptor>& query, const std::vector<cv::Point2f>& positions) = 0;
+  // Each query descriptor against the left features near its predicted position (ratio test):
+  // the 3x3 cells of `cell` pixels around it.
+  virtual std::vector<Match> grid(const std::vector<Descriptor>& query, const std::vector<cv::Point2f>& positions, int cell) = 0;
   // Each query descriptor against every left feature.
   virtual std::vector<Match> bruteforce(const std::vector<Descriptor>& query) = 0;
 };
@@ -123,6 +134,7 @@ class Tracker {
   bool has_last_ = false;
   std::int64_t last_keyframe_frame_ = 0;
   int reference_tracked_ = -1;  // inliers of the first frame tracked after the newest keyframe
+  int last_inliers_ = 0;        // inliers of the previous tracked frame
 };
 
 // Pose (T_wc) from OpenCV's rvec/tvec (world to camera) and back.

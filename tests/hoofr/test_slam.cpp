@@ -135,9 +135,9 @@ TEST(HoofrSlamKitti, TracksTheRealSample) {
     EXPECT_LE((traj[k].translation() - ref[k]).norm() / ref[k].norm(), 0.05) << "frame " << k << ": " << traj[k].translation().transpose()
                                                                               << " vs " << ref[k].transpose();
   // (2) Against poses.txt: the direction of travel agrees within 5 degrees. The distance does
-  // not: both estimates travel 0.68 m a frame where poses.txt says 0.86 m (a scale mismatch
-  // between the sample's images and its poses, reported; the issue's 5 % target on the raw
-  // ground truth is therefore not met: see summary metrics).
+  // not: both estimates travel about 0.68 m a frame where poses.txt says 0.86 m, because KITTI's
+  // published poses of frames 0-13 are a constant-velocity fill (the sample's README; the images
+  // are consistent with calib.txt: test_kitti_sample.cpp).
   const Eigen::Vector3d g5(-2.343818e-01, -1.419150e-01, 4.291335e+00);
   const double angle = std::acos(traj[5].translation().normalized().dot(g5.normalized())) * 180 / std::numbers::pi;
   EXPECT_LT(angle, 5.0) << s.dump();
@@ -158,102 +158,6 @@ TEST(HoofrSlamKitti, TracksTheRealSample) {
   for (std::string l; std::getline(in, l);) ++lines;
   EXPECT_EQ(lines, 6);
   fs::remove_all(dir);
-}
-
-namespace {
-// The sample's stereo pair against its own ground truth, with no SLAM code: ORB corners of frame 0
-// are triangulated twice — from the left/right disparity with calib.txt, and from frame 0 and
-// frame k of the left camera with the poses.txt motion between them. Returns the median of
-// d_stereo - d_motion over the corners seen in both (pixels), where d_motion = bf / z_motion.
-// A consistent pair gives about 0; a right image whose principal point is not P1's gives a
-// constant.
-double sample_disparity_offset(int k) {
-  const auto root = adequa::hoofr::test::kitti_sample();
-  const cv::Mat l0 = cv::imread((root / "image_0/000000.png").string(), cv::IMREAD_GRAYSCALE);
-  const cv::Mat r0 = cv::imread((root / "image_1/000000.png").string(), cv::IMREAD_GRAYSCALE);
-  const cv::Mat lk = cv::imread((root / "image_0" / cv::format("%06d.png", k)).string(), cv::IMREAD_GRAYSCALE);
-  const double fx = 718.856, cx = 607.1928, cy = 185.2157, bf = 386.1448;
-  std::ifstream in(root / "poses.txt");
-  std::vector<cv::Matx44d> T;
-  for (int i = 0; i <= k; ++i) {
-    cv::Matx44d m = cv::Matx44d::eye();
-    for (int j = 0; j < 12; ++j) in >> m(j / 4, j % 4);
-    T.push_back(m);
-  }
-  const cv::Matx44d Tk0 = T[std::size_t(k)].inv() * T[0];  // camera-0 coordinates to camera-k
-  cv::Matx34d P0(fx, 0, cx, 0, 0, fx, cy, 0, 0, 0, 1, 0), Rt;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 4; ++j) Rt(i, j) = Tk0(i, j);
-  const cv::Matx34d Pk = cv::Matx33d(fx, 0, cx, 0, fx, cy, 0, 0, 1) * Rt;
-  auto orb = cv::ORB::create(3000);
-  std::vector<cv::KeyPoint> k0, kr, kk;
-  cv::Mat d0, dr, dk;
-  orb->detectAndCompute(l0, cv::noArray(), k0, d0);
-  orb->detectAndCompute(r0, cv::noArray(), kr, dr);
-  orb->detectAndCompute(lk, cv::noArray(), kk, dk);
-  cv::BFMatcher bfm(cv::NORM_HAMMING, true);
-  std::vector<cv::DMatch> ms, mm;
-  bfm.match(d0, dr, ms);
-  bfm.match(d0, dk, mm);
-  std::vector<double> d_stereo(k0.size(), -1);
-  for (const auto& m : ms) {
-    const auto a = k0[std::size_t(m.queryIdx)].pt, b = kr[std::size_t(m.trainIdx)].pt;
-    if (m.distance < 40 && std::abs(a.y - b.y) < 1 && a.x - b.x > 2) d_stereo[std::size_t(m.queryIdx)] = a.x - b.x;
-  }
-  std::vector<double> off;
-  for (const auto& m : mm) {
-    const auto a = k0[std::size_t(m.queryIdx)].pt, c = kk[std::size_t(m.trainIdx)].pt;
-    const double ds = d_stereo[std::size_t(m.queryIdx)];
-    // Forward motion: parallax grows away from the principal point, so use only corners there.
-    if (ds < 0 || m.distance > 40 || std::hypot(a.x - cx, a.y - cy) < 150) continue;
-    cv::Mat X;
-    cv::triangulatePoints(P0, Pk, std::vector<cv::Point2f>{a}, std::vector<cv::Point2f>{c}, X);
-    X.convertTo(X, CV_64F);
-    const double z = X.at<double>(2) / X.at<double>(3);
-    if (z > 1 && z < 80) off.push_back(ds - bf / z);
-  }
-  if (off.size() < 20) return std::numeric_limits<double>::quiet_NaN();
-  std::nth_element(off.begin(), off.begin() + std::ptrdiff_t(off.size() / 2), off.end());
-  return off[off.size() / 2];
-}
-}  // namespace
-
-// Why the sample's 0.68 m per frame is not a tracking error: the sample's right image disagrees
-// with its calibration and poses by a constant disparity, measured here from the ground truth
-// alone (about 3.6 px: depth 1.3x too short at 20 m). A calib.txt whose P1 carries that
-// principal-point shift (cx1 = cx0 - offset: what P1 would say had the right image been
-// rectified with it; the dataset reader and HOOFR-SLAM take P1's own cx, Camera::d_inf) removes
-// most of the error against poses.txt: about 21 % raw, about 5.5 % compensated (mean over frames
-// of error / distance travelled; frames 1-5 are monocular against frame 0's points, the sample
-// having one right image). Issue 5's 5 % on this sample is therefore not met, by a small margin
-// once the data's own inconsistency is taken out.
-TEST(HoofrSlamKitti, SampleDisparityOffsetExplainsTheScaleError) {
-  if (!adequa::hoofr::test::have_kitti()) GTEST_SKIP() << "shared KITTI sample absent";
-  const double offset = sample_disparity_offset(3);
-  ASSERT_TRUE(std::isfinite(offset));
-  EXPECT_GT(offset, 2.0);  // the sample's inconsistency (0 for a consistent pair)
-  EXPECT_LT(offset, 6.0);
-  const auto src = adequa::hoofr::test::kitti_sample();
-  const auto dir = fs::temp_directory_path() / ("hoofr_kitti_offset_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  for (const char* e : {"image_0", "image_1", "poses.txt", "times.txt"}) fs::create_symlink(src / e, dir / e);
-  auto calib = adequa::read_kitti_calibration(src / "calib.txt");
-  calib.P1(0, 2) = calib.P0(0, 2) - offset;
-  adequa::write_file_atomic(dir / "calib.txt", adequa::format_kitti_calibration(calib));
-  HoofrSlam raw(quick_options(), kitti()), fixed(quick_options(), adequa::open_dataset(dir.string()));
-  run_graph_inline(raw, DriverOptions{});
-  run_graph_inline(fixed, DriverOptions{});
-  fs::remove_all(dir);
-  const double e_raw = raw.summary()["metrics"]["translation_error_percent"];
-  const double e_fixed = fixed.summary()["metrics"]["translation_error_percent"];
-  std::cout << "disparity offset " << offset << " px; translation error " << e_raw << " % raw, " << e_fixed << " % compensated\n";
-  RecordProperty("disparity_offset_px", std::to_string(offset));
-  RecordProperty("translation_error_percent_raw", std::to_string(e_raw));
-  RecordProperty("translation_error_percent_compensated", std::to_string(e_fixed));
-  EXPECT_GT(e_raw, 15.0);
-  EXPECT_LT(e_fixed, e_raw / 2);
-  EXPECT_LT(e_fixed, 8.0);
 }
 
 TEST(HoofrSlamKitti, CpuAndCpuPoolGiveTheSameTrajectory) {

@@ -512,6 +512,7 @@ MappingRun run_mapping(HoofrSlam& algo, int mask) {
   // exactly its record: a keyframe record, one LoopCandidate (the loop edge's declared size), one
   // CorrectedPose per keyframe so far.
   std::map<std::int64_t, const LoopCandidate*> loop_at;
+  std::map<std::string, int> delay_of;
   for (const LoopCandidate& l : r.loops) loop_at[algo.log().keyframe_frame.at(l.query)] = &l;
   std::size_t crossing = 0;
   for (const auto& e : g.edges) crossing += m.assignment.at(e.from) != m.assignment.at(e.to);
@@ -545,11 +546,18 @@ MappingRun run_mapping(HoofrSlam& algo, int mask) {
         }
       }
       corrections[x.label()] += x.bytes > 0;
+      delay_of[x.label()] = x.edge->delay;
     } else {
       ADD_FAILURE() << "unexpected transfer " << x.label();
     }
   }
-  for (const auto& [label, n] : corrections) EXPECT_EQ(n, int(r.loops.size())) << tag << " " << label << ": one correction a loop";
+  // A delayed copy is made on a later frame: a loop on the sequence's last frames has none.
+  const std::int64_t frames_run = std::int64_t(r.frames.size());
+  for (const auto& [label, n] : corrections) {
+    int expect = 0;
+    for (const auto& [frame, loop] : loop_at) expect += frame + delay_of[label] < frames_run;
+    EXPECT_EQ(n, expect) << tag << " " << label << ": one correction a loop";
+  }
   int device_blocks = 0;
   for (const auto& b : log.blocks) {
     if (b.unit_kind == "opencl") {

@@ -100,8 +100,8 @@ class OclSearches final : public TrackerSearches {
   std::vector<StereoMatch> stereo() override {
     return m_.stereo(d_.left, d_.nl, d_.right, d_.nr, d_.limg, sizeof(ImageHeader), d_.rimg, sizeof(ImageHeader), d_.w, d_.h, cam_.fx, o_.stereo);
   }
-  std::vector<Match> grid(const std::vector<Descriptor>& qd, const std::vector<cv::Point2f>& qp) override {
-    return m_.grid(qd, qp, left_, d_.left, desc_words(), o_.grid_cell, o_.match);
+  std::vector<Match> grid(const std::vector<Descriptor>& qd, const std::vector<cv::Point2f>& qp, int cell) override {
+    return m_.grid(qd, qp, left_, d_.left, desc_words(), cell, o_.match);
   }
   std::vector<Match> bruteforce(const std::vector<Descriptor>& qd) override { return m_.bruteforce(qd, d_.left, desc_words(), d_.nl, o_.match); }
 

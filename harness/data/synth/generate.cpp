@@ -94,6 +94,8 @@ void SynthOptions::validate() const {
   if (!(rate_hz > 0)) throw InputError("--rate", fmt::format("{}", rate_hz), "a positive frame rate");
   if (frames > 0 && frames < 2 * laps) throw InputError("--frames", std::to_string(frames), fmt::format("at least 2 frames per lap ({} for {} laps)", 2 * laps, laps));
   if (sensor_noise < 0) throw InputError("--sensor-noise", fmt::format("{}", sensor_noise), "a standard deviation >= 0");
+  if (first_frame < 0 || last_frame < 0 || (last_frame > 0 && last_frame < first_frame + 2))
+    throw InputError("stretch", fmt::format("frames [{}, {})", first_frame, last_frame), "0 <= first frame and at least 2 frames");
 }
 
 WorldParams world_params_for(const SynthOptions& opt) {
@@ -205,6 +207,17 @@ json generate_dataset(const SynthOptions& opt, const fs::path& out) {
 
   World world(world_params_for(opt));
   Drive drive = plan_drive(world, opt);
+  const int first = opt.first_frame;
+  if (opt.first_frame > 0 || opt.last_frame > 0) {
+    const int n = static_cast<int>(drive.poses.size());
+    const int last = opt.last_frame > 0 ? opt.last_frame : n;
+    if (last > n) throw InputError("stretch", fmt::format("frames [{}, {})", first, last), fmt::format("frames of a {}-frame drive", n));
+    auto cut = [&](auto& v) { v = std::vector(v.begin() + first, v.begin() + last); };
+    cut(drive.poses);
+    cut(drive.s);
+    cut(drive.times);
+    cut(drive.lap);
+  }
   const int frames = static_cast<int>(drive.poses.size());
   const bool stereo = opt.kind == RigKind::Stereo;
   PinholeCamera pin;
@@ -250,12 +263,12 @@ json generate_dataset(const SynthOptions& opt, const fs::path& out) {
         std::size_t k = static_cast<std::size_t>(i - b0);
         if (stereo) {
           auto [cl, cr] = stereo_cameras(v, kBaseline, kStereoHeight);
-          ro.noise_seed = hash64(opt.seed * 1000003ULL + static_cast<std::uint64_t>(i) * 2);
+          ro.noise_seed = hash64(opt.seed * 1000003ULL + static_cast<std::uint64_t>(i + first) * 2);
           png0[k] = encode_png(render(world, pin, cl, ro));
-          ro.noise_seed = hash64(opt.seed * 1000003ULL + static_cast<std::uint64_t>(i) * 2 + 1);
+          ro.noise_seed = hash64(opt.seed * 1000003ULL + static_cast<std::uint64_t>(i + first) * 2 + 1);
           png1[k] = encode_png(render(world, pin, cr, ro));
         } else {
-          ro.noise_seed = hash64(opt.seed * 1000003ULL + static_cast<std::uint64_t>(i));
+          ro.noise_seed = hash64(opt.seed * 1000003ULL + static_cast<std::uint64_t>(i + first));
           png0[k] = encode_png(render(world, cyl, CameraPose{v.x, v.y, kPanoHeight, v.yaw}, ro));
         }
       }
@@ -341,6 +354,7 @@ json generate_dataset(const SynthOptions& opt, const fs::path& out) {
                {"rig", rig},
                {"laps", opt.laps},
                {"frames", frames},
+               {"first_frame_of_drive", first},
                {"frames_per_lap", static_cast<double>(frames) / opt.laps},
                {"rate_hz", opt.rate_hz},
                {"speed_mps", drive.speed},

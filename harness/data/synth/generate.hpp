@@ -44,6 +44,11 @@ struct SynthOptions {
   double sensor_noise = 1.0;         // grey levels
   bool progress = true;
   bool force = false;                // replace an existing output folder
+  // A stretch of the drive: only frames [first_frame, last_frame) of the world that the options
+  // above describe, written from 000000.png on, bit-identical to those frames of the whole
+  // dataset (same world, drive and noise seeds); ground truth relative to the stretch's first
+  // frame. last_frame 0: to the end. For tests and checks of one place of a long world.
+  int first_frame = 0, last_frame = 0;
   void validate() const;             // InputError naming the option
 };
 

@@ -47,7 +47,9 @@ double Timeline::earliest(double ready, double dur, bool insertion) const {
 }
 
 void Timeline::insert(double start, double end) {
-  auto it = std::upper_bound(busy.begin(), busy.end(), start, [](double s, const auto& iv) { return s < iv.first; });
+  // By (start, end): a zero-length block at the start of another goes first, so that the ends
+  // stay sorted too (earliest() searches them).
+  auto it = std::upper_bound(busy.begin(), busy.end(), std::make_pair(start, end));
   busy.insert(it, {start, end});
 }
 

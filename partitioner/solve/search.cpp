@@ -49,6 +49,9 @@ struct Limits {
   }
 };
 
+// Pruning: a node is cut when its bound reaches the incumbent (within kBoundTolerance, solver.hpp).
+bool reaches(double bound, double best) { return bound_reaches(bound, best); }
+
 struct Config {
   bool strong = false;    // B&B bounds and symmetry
   double incumbent = kInf;
@@ -106,7 +109,7 @@ class AssignmentSearch {
 
   Result run() {
     res_.root_bound = bound(0);
-    dfs(0, 0.0, 0.0);
+    if (!reaches(res_.root_bound, res_.best)) dfs(0, 0.0, 0.0);
     res_.nodes = nodes_;
     return res_;
   }
@@ -169,19 +172,21 @@ class AssignmentSearch {
       val = partial_;
       if (o_.deadline_ms && worst_ > *o_.deadline_ms * (1 + 1e-9)) return;
     }
-    if (val < res_.best - 1e-12 * std::max(1.0, std::abs(val))) {
+    if (!reaches(val, res_.best)) {
       res_.best = val;
       res_.a = a_;
+      // Nothing can beat the bound of the root: stop there.
+      if (reaches(res_.root_bound, val)) done_ = true;
     }
   }
 
   void dfs(int k, double, double) {
-    if (!lim_.check(++nodes_)) return;
+    if (done_ || !lim_.check(++nodes_)) return;
     if (k == B_) {
       leaf();
       return;
     }
-    if (bound(k) >= res_.best - 1e-12 * std::max(1.0, std::abs(res_.best))) return;
+    if (reaches(bound(k), res_.best)) return;
     if (!period_mode() && o_.deadline_ms && worst_ + rest_worst_[k] > *o_.deadline_ms * (1 + 1e-9)) return;
     int i = order_[k];
     for (int u = 0; u < p_.num_units(); ++u) {
@@ -208,7 +213,7 @@ class AssignmentSearch {
       --used_[u];
       a_[i] = -1;
       count(i, sp, -1);
-      if (lim_.stop != Termination::Optimal) return;
+      if (done_ || lim_.stop != Termination::Optimal) return;
     }
   }
 
@@ -235,6 +240,7 @@ class AssignmentSearch {
   std::vector<std::vector<double>> cost_;
   std::vector<double> rest_min_, rest_worst_, rest_load_;
   double partial_ = 0, worst_ = 0;
+  bool done_ = false;
   long long nodes_ = 0;
   Result res_;
 };
@@ -287,6 +293,7 @@ class ScheduleSearch {
       std::iota(prio_.begin(), prio_.end(), 0);
     }
     tl_.assign(B_, 0);
+    integral_ = integral_times(p);
     res_.best = c.incumbent;
     res_.a = c.incumbent_a;
     res_.s = c.incumbent_s;
@@ -294,7 +301,7 @@ class ScheduleSearch {
 
   Result run() {
     res_.root_bound = value_bound();
-    dfs(0, -1);
+    if (!reaches(res_.root_bound, res_.best)) dfs(0, -1);
     res_.nodes = nodes_;
     return res_;
   }
@@ -327,7 +334,8 @@ class ScheduleSearch {
       lb = std::max(lb, tl_[i] + bl_[i]);
       rest += wmin_[i];
     }
-    return std::max(lb, (ends + rest) / U_);  // (c): every unit's final end is at least its work
+    lb = std::max(lb, (ends + rest) / U_);  // (c): every unit's final end is at least its work
+    return integral_ ? std::ceil(lb - 1e-9) : lb;  // integral times: so is every makespan
   }
   double value_bound() {
     double mk = makespan_bound();
@@ -348,7 +356,8 @@ class ScheduleSearch {
                  : o_.objective == Objective::Energy ? energy_ + mk_ * idle_
                                                      : async_period(p_, a_);
     if (o_.deadline_ms && mk_ > *o_.deadline_ms * (1 + 1e-9)) return;
-    if (val < res_.best - 1e-12 * std::max(1.0, std::abs(val))) {
+    if (!reaches(val, res_.best)) {
+      if (reaches(res_.root_bound, val)) done_ = true;  // the root's bound is met: nothing can beat it
       res_.best = val;
       res_.a = a_;
       res_.s.tasks.clear();
@@ -367,13 +376,13 @@ class ScheduleSearch {
   }
 
   void dfs(int placed, int prev) {
-    if (!lim_.check(++nodes_)) return;
+    if (done_ || !lim_.check(++nodes_)) return;
     if (placed == B_) {
       leaf();
       return;
     }
     double vb = value_bound();
-    if (vb >= res_.best - 1e-12 * std::max(1.0, std::abs(res_.best))) return;
+    if (reaches(vb, res_.best)) return;
     if (o_.deadline_ms && last_mk_bound_ > *o_.deadline_ms * (1 + 1e-9)) return;
     // Children: ready blocks x allowed units.
     struct Child {
@@ -426,7 +435,7 @@ class ScheduleSearch {
       mk_ = old_mk;
       free_[u] = old_free;
       a_[i] = -1;
-      if (lim_.stop != Termination::Optimal) return;
+      if (done_ || lim_.stop != Termination::Optimal) return;
     }
   }
 
@@ -441,6 +450,235 @@ class ScheduleSearch {
   std::vector<int> used_, waiting_, groups_, prio_;
   std::vector<std::vector<char>> is_pred_;
   double mk_ = 0, energy_ = 0, last_mk_bound_ = 0;
+  bool done_ = false, integral_ = false;
+  long long nodes_ = 0;
+  Result res_;
+};
+
+// ---------- identical units in one memory space (P|prec|Cmax, the STG's problem) ----------
+//
+// With interchangeable units and no copies, a schedule is feasible exactly when at most U blocks
+// run at any time, so the search branches on the order only, never on the unit. It generates
+// each schedule from the list of its blocks sorted by (start, topological position), placing
+// every block at the earliest time that is no earlier than the previous block's start and has a
+// free unit; every active schedule, hence an optimal one, comes out of exactly one such list
+// (see partitioner/solve/README.md for the argument and the dominance rules).
+class IdenticalSearch {
+ public:
+  IdenticalSearch(const Problem& p, const Options& o, const Config& c, Limits& lim) : p_(p), o_(o), lim_(lim) {
+    B_ = p.num_blocks();
+    U_ = p.num_units();
+    integral_ = integral_times(p);
+    w_.resize(B_);
+    for (int i = 0; i < B_; ++i) w_[i] = p.w[i][0];
+    topo_pos_.resize(B_);
+    for (int k = 0; k < B_; ++k) topo_pos_[p.topo[k]] = k;
+    // Bottom level (w included) and tail q = bl - w, both with zero communication.
+    bl_.assign(B_, 0);
+    for (auto it = p.topo.rbegin(); it != p.topo.rend(); ++it) {
+      double m = 0;
+      for (int s : p.succs[*it]) m = std::max(m, bl_[s]);
+      bl_[*it] = w_[*it] + m;
+    }
+    by_tail_.resize(B_);
+    std::iota(by_tail_.begin(), by_tail_.end(), 0);
+    std::stable_sort(by_tail_.begin(), by_tail_.end(), [&](int x, int y) { return bl_[x] - w_[x] > bl_[y] - w_[y]; });
+    // Interchangeable blocks (same cost, same predecessors, same successors): only the one
+    // earliest in topological order may be placed while the others wait.
+    class_prev_.assign(B_, -1);
+    for (int k = 0; k < B_; ++k) {
+      int j = p.topo[k];
+      for (int l = k - 1; l >= 0; --l) {
+        int i = p.topo[l];
+        if (w_[i] == w_[j] && p.preds[i] == p.preds[j] && p.succs[i] == p.succs[j]) {
+          class_prev_[j] = i;
+          break;
+        }
+      }
+    }
+    a_.assign(B_, -1);
+    start_.assign(B_, 0);
+    finish_.assign(B_, 0);
+    head_.assign(B_, 0);
+    waiting_.resize(B_);
+    for (int i = 0; i < B_; ++i) waiting_[i] = int(p.preds[i].size());
+    free_.assign(U_, 0);
+    kids_.resize(B_ + 1);
+    pos_.assign(B_ + 1, 0);
+    deadline_ = o.deadline_ms ? *o.deadline_ms * (1 + 1e-9) + 1e-12 : kInf;
+    best_ = c.incumbent;
+    res_.a = c.incumbent_a;
+    res_.s = c.incumbent_s;
+  }
+
+  double root_bound() { return bound(); }
+  Result run() {
+    res_.root_bound = bound();
+    res_.best = best_;
+    if (!cut(res_.root_bound)) dfs(0, 0.0, -1);
+    res_.best = best_;
+    res_.nodes = nodes_;
+    return res_;
+  }
+  bool proven_early() const { return proven_early_; }
+  // What is proven when a limit stopped the search: the least bound of the subtrees left open.
+  double stop_bound() const { return stop_bound_; }
+
+ private:
+  struct Child {
+    int i;
+    double st, bound;
+  };
+  bool cut(double b) const { return reaches(b, best_) || b > deadline_; }
+  // The least bound over what is still open, with the incumbent: children are sorted by bound, so
+  // at each level on the path the next child not yet searched holds that level's least bound.
+  // after: the child at level `depth` has just been searched; else the node entered at `depth`
+  // (child pos_[depth - 1] of the level above, or the root) is still wholly open.
+  double open_bound(int depth, bool after) const {
+    if (depth == 0 && !after) return std::min(best_, res_.root_bound);
+    int last = after ? depth : depth - 1;
+    double lb = best_;
+    for (int d = 0; d <= last; ++d) {
+      int k = pos_[d] + (after || d < last ? 1 : 0);
+      if (k < int(kids_[d].size())) lb = std::min(lb, kids_[d][k].bound);
+    }
+    return lb;
+  }
+  double up(double x) const { return integral_ ? std::ceil(x - 1e-9) : x; }
+  int min_unit() const { return int(std::min_element(free_.begin(), free_.end()) - free_.begin()); }
+
+  // Lower bound on the makespan of every completion: the critical path from the earliest starts
+  // (heads), and for each tail threshold b the blocks whose tail is at least b, which must be done
+  // on U units free from max(their earliest head, free_u), then followed by b (fill()).
+  double bound() {
+    double t0 = std::max(now_, *std::min_element(free_.begin(), free_.end()));
+    double lb = mk_;
+    for (int i : p_.topo) {
+      if (a_[i] >= 0) continue;
+      double h = t0;
+      for (int pr : p_.preds[i]) h = std::max(h, a_[pr] >= 0 ? finish_[pr] : head_[pr] + w_[pr]);
+      head_[i] = h;
+      lb = std::max(lb, h + bl_[i]);
+    }
+    sorted_free_ = free_;
+    std::sort(sorted_free_.begin(), sorted_free_.end());
+    double work = 0, rmin = kInf;
+    for (int k = 0; k < B_; ++k) {
+      int i = by_tail_[k];
+      if (a_[i] >= 0) continue;
+      work += w_[i];
+      rmin = std::min(rmin, head_[i]);
+      // Ties in the tail: the bound of the largest set with this tail is the one that counts.
+      if (k + 1 < B_) {
+        int nx = by_tail_[k + 1];
+        if (bl_[nx] - w_[nx] == bl_[i] - w_[i]) continue;
+      }
+      lb = std::max(lb, up(fill(rmin, work)) + (bl_[i] - w_[i]));
+    }
+    return up(lb);
+  }
+  // The earliest time by which `work` can be done on units free from max(r, free_u): the least f
+  // with sum_u max(0, f - max(r, free_u)) >= work (a unit busy past f gives nothing).
+  double fill(double r, double work) const {
+    double pre = 0;
+    for (int k = 0; k < U_; ++k) {
+      double a = std::max(r, sorted_free_[k]);
+      pre += a;
+      double f = (work + pre) / (k + 1);
+      if (k + 1 == U_ || f <= std::max(r, sorted_free_[k + 1])) return f;
+    }
+    return kInf;  // not reached: U_ >= 1
+  }
+
+  void place(int i, double st, int u) {
+    a_[i] = u;
+    start_[i] = st;
+    finish_[i] = st + w_[i];
+    free_[u] = finish_[i];
+    for (int s : p_.succs[i]) --waiting_[s];
+  }
+  void unplace(int i) {
+    for (int s : p_.succs[i]) ++waiting_[s];
+    a_[i] = -1;
+  }
+
+  void leaf() {
+    if (cut(mk_)) return;
+    best_ = mk_;
+    res_.a = a_;
+    res_.s.tasks.clear();
+    for (int i = 0; i < B_; ++i) res_.s.tasks.push_back({i, a_[i], start_[i], finish_[i]});
+    res_.s.makespan = mk_;
+    res_.s.transfers.clear();
+  }
+
+  void dfs(int placed, double prev_start, int prev) {
+    if (!lim_.check(++nodes_)) {
+      stop_bound_ = open_bound(placed, false);
+      return;
+    }
+    if (placed == B_) {
+      leaf();
+      return;
+    }
+    auto& kids = kids_[placed];
+    kids.clear();
+    int u = min_unit();
+    double fmin = free_[u];
+    for (int i = 0; i < B_; ++i) {
+      if (a_[i] >= 0 || waiting_[i] || (class_prev_[i] >= 0 && a_[class_prev_[i]] < 0)) continue;
+      double r = 0;
+      for (int pr : p_.preds[i]) r = std::max(r, finish_[pr]);
+      double st = std::max({r, prev_start, fmin});
+      // The list is sorted by (start, topological position): a tie in start must come later in
+      // topological order than the block placed just before.
+      if (prev >= 0 && st == prev_start && topo_pos_[i] < topo_pos_[prev]) continue;
+      double old_free = free_[u], old_mk = mk_, old_now = now_;
+      place(i, st, u);
+      mk_ = std::max(mk_, finish_[i]);
+      now_ = st;
+      double b = bound();
+      unplace(i);
+      free_[u] = old_free, mk_ = old_mk, now_ = old_now;
+      if (!cut(b)) kids.push_back({i, st, b});
+    }
+    std::sort(kids.begin(), kids.end(), [&](const Child& x, const Child& y) {
+      if (x.bound != y.bound) return x.bound < y.bound;
+      if (bl_[x.i] != bl_[y.i]) return bl_[x.i] > bl_[y.i];
+      return topo_pos_[x.i] < topo_pos_[y.i];
+    });
+    for (pos_[placed] = 0; pos_[placed] < int(kids.size()); ++pos_[placed]) {
+      const Child k = kids[pos_[placed]];
+      if (cut(k.bound)) continue;  // the incumbent improved since this child was generated
+      double old_free = free_[u], old_mk = mk_, old_now = now_;
+      place(k.i, k.st, u);
+      mk_ = std::max(mk_, finish_[k.i]);
+      now_ = k.st;
+      double before = best_;
+      dfs(placed + 1, k.st, k.i);
+      unplace(k.i);
+      free_[u] = old_free, mk_ = old_mk, now_ = old_now;
+      if (lim_.stop != Termination::Optimal || proven_early_) return;
+      // A better schedule: stop as soon as nothing left open can beat it.
+      if (best_ < before && reaches(open_bound(placed, true), best_)) {
+        proven_early_ = true;
+        return;
+      }
+    }
+    pos_[placed] = int(kids.size());
+  }
+
+  const Problem& p_;
+  const Options& o_;
+  Limits& lim_;
+  int B_ = 0, U_ = 0;
+  bool integral_ = false;
+  std::vector<double> w_, bl_, start_, finish_, head_, free_, sorted_free_;
+  std::vector<int> topo_pos_, by_tail_, class_prev_, waiting_, pos_;
+  Assignment a_;
+  std::vector<std::vector<Child>> kids_;
+  double best_ = kInf, deadline_ = kInf, mk_ = 0, now_ = 0, stop_bound_ = 0;
+  bool proven_early_ = false;
   long long nodes_ = 0;
   Result res_;
 };
@@ -452,24 +690,42 @@ bool assignment_only(const Options& o) {
 Summary run_search(const Problem& p, const Options& o, const Config& cfg, const std::string& what) {
   Limits lim{o.max_nodes, o.time_limit_s};
   Result r;
+  bool proven_early = false;
+  double open_bound = 0;  // what a stopped search proved
+  bool identical = cfg.strong && !assignment_only(o) && o.objective == Objective::Latency && identical_units(p);
   if (assignment_only(o)) {
     AssignmentSearch s(p, o, cfg, lim);
     s.init_delayed();
     r = s.run();
+    open_bound = r.root_bound;
+  } else if (identical) {
+    IdenticalSearch s(p, o, cfg, lim);
+    r = s.run();
+    proven_early = s.proven_early();
+    open_bound = std::max(r.root_bound, s.stop_bound());
   } else {
     ScheduleSearch s(p, o, cfg, lim);
     r = s.run();
+    open_bound = r.root_bound;
   }
   Summary sum;
   sum.nodes = r.nodes;
-  sum.lower_bound = r.root_bound;
   bool complete = lim.stop == Termination::Optimal;
+  // A limit that struck after the bound had already met the incumbent changes nothing.
+  if (!complete && !r.a.empty() && reaches(open_bound, r.best)) complete = true;
+  sum.lower_bound = complete && !r.a.empty() ? r.best : open_bound;
+  std::string how = identical ? " (identical units: branching on the order only)" : "";
   if (!r.a.empty()) {
     sum.assignment = r.a;
     if (!assignment_only(o)) sum.schedule = r.s;
     sum.optimal = complete;
     sum.termination = complete ? Termination::Optimal : lim.stop;
-    sum.message = complete ? what + ": search complete, optimum proven" : what + ": stopped (" + to_string(lim.stop) + "), best found kept";
+    if (!complete)
+      sum.message = fmt::format("{}{}: stopped ({}), best found kept; lower bound {:.6g}", what, how, to_string(lim.stop), open_bound);
+    else if (r.nodes == 0)
+      sum.message = fmt::format("{}{}: optimum proven at the root (lower bound {:.6g} = the seed's value)", what, how, r.root_bound);
+    else
+      sum.message = fmt::format("{}{}: {}, optimum proven", what, how, proven_early ? "stopped when the bound met the incumbent" : "search complete");
   } else {
     sum.termination = complete ? Termination::Infeasible : lim.stop;
     sum.message = complete ? what + ": search complete, no mapping meets the deadline" : what + ": stopped (" + to_string(lim.stop) + ") before finding a mapping";
@@ -478,6 +734,16 @@ Summary run_search(const Problem& p, const Options& o, const Config& cfg, const 
 }
 
 }  // namespace
+
+double makespan_lower_bound(const Problem& p, const Options& o) {
+  if (identical_units(p)) {
+    Config cfg;
+    Limits lim{o.max_nodes, o.time_limit_s};
+    return IdenticalSearch(p, o, cfg, lim).root_bound();
+  }
+  double lb = latency_lower_bound(p, Model::Async);
+  return integral_times(p) ? std::ceil(lb - 1e-9) : lb;
+}
 
 Summary solve_exhaustive(const Problem& p, const Options& o) {
   Config cfg;
@@ -494,7 +760,7 @@ Summary solve_bnb(const Problem& p, const Options& o) {
     Options oo = o;
     finish_summary(p, oo, h);
     if (h.feasible && h.objective_value < cfg.incumbent) {
-      cfg.incumbent = h.objective_value * (1 + 1e-12) + 1e-15;  // keep an equal-valued exact optimum findable
+      cfg.incumbent = h.objective_value;  // a node whose bound reaches it is cut (reaches())
       cfg.incumbent_a = h.assignment;
       cfg.incumbent_s = h.schedule;
     }

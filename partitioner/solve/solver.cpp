@@ -19,6 +19,7 @@ std::string to_string(Termination t) {
     case Termination::TimeLimit: return "time_limit";
     case Termination::Interrupted: return "interrupted";
     case Termination::Infeasible: return "infeasible";
+    case Termination::Failed: return "solver_failed";
   }
   return "?";
 }
@@ -62,6 +63,24 @@ double latency_lower_bound(const Problem& p, Model m) {
     cp = std::max(cp, fin[i]);
   }
   return std::max(cp, sum / p.num_units());
+}
+
+bool identical_units(const Problem& p) {
+  if (p.num_spaces() != 1 || p.num_units() < 1) return false;
+  auto g = p.symmetry_groups();
+  return std::all_of(g.begin(), g.end(), [](int x) { return x == 0; });
+}
+
+bool integral_times(const Problem& p) {
+  auto integral = [](double x) { return x == kInf || (std::abs(x) < 1e12 && x == std::round(x)); };
+  for (const auto& row : p.w)
+    for (double x : row)
+      if (!integral(x)) return false;
+  for (int b = 0; b < int(p.buffers.size()); ++b)
+    for (int s = 0; s < p.num_spaces(); ++s)
+      for (int t = 0; t < p.num_spaces(); ++t)
+        if (!integral(p.xfer_ms(b, s, t))) return false;
+  return true;
 }
 
 void finish_summary(const Problem& p, const Options& o, Summary& s) {

@@ -2,6 +2,8 @@
 // Mapping search, Ceres style: Options in, Summary out. Exact solvers (exhaustive, mincut, milp,
 // bnb) and heuristics (heft, peft, anneal) over one Problem; every schedule a solver returns has
 // passed check_schedule. partitioning.md §2-§6.
+#include <algorithm>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -26,7 +28,14 @@ struct Options {
   RankOptions rank;                   // averaging choices of the list schedulers (§1.3)
 };
 
-enum class Termination { Optimal, Heuristic, NodeLimit, TimeLimit, Interrupted, Infeasible };
+// The exact solvers (bnb, milp) cut a node, and stop, when a lower bound reaches the incumbent
+// within this relative tolerance: a mapping better by less is not searched for. With integral
+// times the bounds are rounded up first, which makes the test exact.
+inline constexpr double kBoundTolerance = 1e-9;
+inline bool bound_reaches(double bound, double value) { return bound >= value - kBoundTolerance * std::max(1.0, std::abs(value)); }
+
+// Failed: the solver itself failed (GLPK returned an error); the schedule is the seed's, if any.
+enum class Termination { Optimal, Heuristic, NodeLimit, TimeLimit, Interrupted, Infeasible, Failed };
 std::string to_string(Termination t);
 
 struct Summary {
@@ -67,6 +76,14 @@ Summary solve_anneal(const Problem& p, const Options& o);
 
 // A lower bound on the worst-case frame latency of any mapping (for infeasible deadlines).
 double latency_lower_bound(const Problem& p, Model m);
+// The async makespan bound the exact solvers start from: for identical units in one memory space
+// the critical path, ceil(total work / units) and the tail-energy bound of bnb's root
+// (partitioner/solve/README.md); otherwise latency_lower_bound, rounded up for integral times.
+double makespan_lower_bound(const Problem& p, const Options& o);
+// Every unit interchangeable (one symmetry group) and in one memory space: P|prec|Cmax.
+bool identical_units(const Problem& p);
+// Every allowed execution time and every transfer time an integer: then so is every makespan.
+bool integral_times(const Problem& p);
 // Fills schedule (when empty) and evaluation, checks the schedule (std::logic_error when invalid),
 // and applies the deadline. Every solver's result goes through it.
 void finish_summary(const Problem& p, const Options& o, Summary& s);

@@ -2,6 +2,7 @@
 // schedule. Parses flags and calls partitioner/{cost,schedule,solve}.
 #include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 
 #include <fmt/format.h>
 
@@ -20,7 +21,7 @@ namespace {
 struct PartitionArgs {
   std::string graph, profile, platform, stg;
   int cores = 0;
-  std::string model = "sync", objective = "latency", solver = "auto";
+  std::string model, objective = "latency", solver = "auto";  // model: empty = sync, or async with --stg
   double deadline_ms = 0;
   std::vector<std::string> pins, forbids;
   bool json_out = false, verbose = false, no_split = false, no_estimate = false;
@@ -57,6 +58,7 @@ void write_outputs(const PartitionArgs& a, const partition::Problem& p, const pa
   if (!a.out.empty()) {
     json m = partition::mapping_json(p, s, o, inputs);
     if (interrupted) m["interrupted"] = true;
+    if (s.termination == partition::Termination::Failed) m["solver_failed"] = true;
     write_file_atomic(a.out, dump_pretty(m));
   }
   std::string title = fmt::format("{} {} {} ({})", p.name.empty() ? "graph" : p.name, s.solver, partition::to_string(o.model),
@@ -100,7 +102,18 @@ void run_partition(const PartitionArgs& a) {
   partition::Problem p = partition::build_problem(g, prof, plat, bo);
 
   partition::Options o;
-  o.model = partition::parse_model(a.model);
+  // The STG's optima are for identical processors with no communication, each running one task
+  // at a time: the async model on --cores units in one memory space (load_stg). So --stg implies
+  // --model async; an explicit --model sync is kept (one host thread: the sum of the costs on any
+  // number of cores) but said to be another problem.
+  std::string model = a.model.empty() ? (a.stg.empty() ? "sync" : "async") : a.model;
+  o.model = partition::parse_model(model);
+  if (!a.stg.empty() && o.model == partition::Model::Sync) {
+    std::string note = "--stg with --model sync: one host thread runs every task, so the latency is the sum of the task costs for any "
+                       "--cores; the STG's published optima are for --model async (the default with --stg)";
+    std::fprintf(stderr, "adequa: note: %s\n", note.c_str());
+    p.notes.push_back(note);
+  }
   o.objective = partition::parse_objective(a.objective);
   if (a.deadline_ms != 0) o.deadline_ms = a.deadline_ms;
   o.time_limit_s = a.time_limit_s;
@@ -138,6 +151,7 @@ void run_partition(const PartitionArgs& a) {
         skipped.push_back({name, why});
         continue;
       }
+      // A solver that fails (termination solver_failed) is one row; the next solver still runs.
       rows.push_back({name, partition::solve(p, o)});
       if (was_interrupted(rows.back().second)) {
         interrupted = true;
@@ -188,6 +202,12 @@ void run_partition(const PartitionArgs& a) {
     if (s.feasible) write_outputs(a, p, s, o, inputs, true);
     throw Interrupted();
   }
+  if (s.termination == partition::Termination::Failed) {
+    // The solver failed (not the user, not the input): its seed's mapping is kept, marked, and the
+    // command exits 1 with the solver's message.
+    if (s.feasible) write_outputs(a, p, s, o, inputs);
+    throw std::runtime_error(s.message);
+  }
   if (!s.feasible)
     throw InputError("--deadline-ms", fmt::format("{:.6g} ms", a.deadline_ms),
                      "a deadline the " + o.solver + " mapping meets (" + s.message + "); try an exact solver or a longer deadline");
@@ -202,8 +222,9 @@ void register_partition(CLI::App& app) {
   c->add_option("--profile", args->profile, "adequa.profile/1 file");
   c->add_option("--platform", args->platform, "adequa.platform/1 file");
   c->add_option("--stg", args->stg, "Standard Task Graph Set file (instead of the three files)");
-  c->add_option("--cores", args->cores, "identical cores for --stg");
-  c->add_option("--model", args->model, "sync (one host thread, the paper's model) or async (one worker per unit)")->capture_default_str();
+  c->add_option("--cores", args->cores, "identical cores for --stg (async model, no communication: the STG's problem)");
+  c->add_option("--model", args->model,
+                "sync (one host thread, the paper's model; the default) or async (one worker per unit; the default with --stg)");
   c->add_option("--objective", args->objective, "latency, period or energy")->capture_default_str();
   c->add_option("--solver", args->solver, "auto, exhaustive, mincut, milp, bnb, heft, peft, anneal, all")->capture_default_str();
   c->add_option("--deadline-ms", args->deadline_ms, "worst-case frame latency the mapping must meet");

@@ -6,7 +6,9 @@
 #include <glpk.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <numeric>
 
 #include <fmt/format.h>
@@ -18,11 +20,29 @@ namespace adequa::partition {
 
 namespace {
 
+// Thrown while the model is built when the time limit passes or SIGINT/SIGTERM arrives.
+struct BuildStopped {
+  Termination why;
+  long long added;  // rows and columns made so far
+};
+
 struct Lp {
   glp_prob* lp = glp_create_prob();
   ~Lp() { glp_delete_prob(lp); }
   std::vector<double> seed;  // heuristic solution, 1-based; empty when none
+  std::chrono::steady_clock::time_point end;  // the time limit
+  long long added = 0;
+  // Polled every 256 rows or columns, so that a large model stops within milliseconds.
+  void poll() {
+    if ((++added & 255) != 0) return;
+    check();
+  }
+  void check() const {
+    if (interrupt_requested()) throw BuildStopped{Termination::Interrupted, added};
+    if (std::chrono::steady_clock::now() >= end) throw BuildStopped{Termination::TimeLimit, added};
+  }
   int col(const std::string& name, int kind, double lb, double ub, double obj = 0) {
+    poll();
     int c = glp_add_cols(lp, 1);
     glp_set_col_name(lp, c, name.c_str());
     glp_set_col_kind(lp, c, kind);
@@ -42,6 +62,7 @@ struct Lp {
       if (idx.size() > 1 && idx.back() == c) val.back() += v;
       else idx.push_back(c), val.push_back(v);
     }
+    poll();
     int r = glp_add_rows(lp, 1);
     glp_set_row_bnds(lp, r, GLP_LO, lb, 0);
     glp_set_mat_row(lp, r, int(idx.size()) - 1, idx.data(), val.data());
@@ -51,19 +72,62 @@ struct Lp {
 struct CallbackData {
   Lp* lp;
   bool seeded = false;
+  bool integral = false;     // the objective of every integer solution is an integer
+  double root_bound = -kInf;  // combinatorial bound on the objective
+  double bound = -kInf;       // best bound proven so far (GLPK's open nodes, the root bound)
+  Termination stop = Termination::Optimal;  // why the callback ended the search, if it did
+  bool proven = false;                      // it ended it because the bound met the incumbent
   long long nodes = 0;
 };
 
+// GLPK calls this at every stage of every node: it seeds the incumbent, stops on SIGINT/SIGTERM
+// or the time limit (glp_ios_terminate), and stops as soon as the least bound of the open nodes
+// reaches the incumbent (with integral objectives, once its ceiling does).
 void callback(glp_tree* tree, void* info) {
   auto* d = static_cast<CallbackData*>(info);
   int t_cnt = 0;
   glp_ios_tree_size(tree, nullptr, nullptr, &t_cnt);
   d->nodes = std::max<long long>(d->nodes, t_cnt);
-  if (interrupt_requested()) glp_ios_terminate(tree);
+  if (interrupt_requested()) {
+    d->stop = Termination::Interrupted;
+    glp_ios_terminate(tree);
+    return;
+  }
+  if (std::chrono::steady_clock::now() >= d->lp->end) {
+    d->stop = Termination::TimeLimit;
+    glp_ios_terminate(tree);
+    return;
+  }
   if (glp_ios_reason(tree) == GLP_IHEUR && !d->seeded && !d->lp->seed.empty()) {
     d->seeded = true;
     glp_ios_heur_sol(tree, d->lp->seed.data());
   }
+  // At GLP_ISELECT every open node is in the active list: the least local bound is global.
+  if (int best = glp_ios_reason(tree) == GLP_ISELECT ? glp_ios_best_node(tree) : 0; best > 0) {
+    double b = std::max(glp_ios_node_bound(tree, best), d->root_bound);
+    if (d->integral) b = std::ceil(b - 1e-6);
+    d->bound = std::max(d->bound, b);
+    glp_prob* P = glp_ios_get_prob(tree);
+    int st = glp_mip_status(P);
+    if (st == GLP_FEAS || st == GLP_OPT) {
+      double inc = glp_mip_obj_val(P);
+      if (d->bound >= inc - 1e-9 * std::max(1.0, std::abs(inc))) {
+        d->proven = true;
+        d->bound = inc;
+        glp_ios_terminate(tree);
+      }
+    }
+  }
+}
+
+// Tests force a GLPK failure with ADEQUA_MILP_FAULT=simplex:CODE or intopt:CODE: the call is made
+// and its return code replaced, so that the failure path is the one a real failure takes.
+int fault(const char* stage, int ret) {
+  const char* f = std::getenv("ADEQUA_MILP_FAULT");
+  if (!f) return ret;
+  std::string s = f, want = std::string(stage) + ":";
+  if (s.rfind(want, 0) != 0) return ret;
+  return std::atoi(s.c_str() + want.size());
 }
 
 }  // namespace
@@ -76,14 +140,45 @@ Summary solve_milp(const Problem& p, const Options& o) {
   double idle = 0;
   for (const auto& u : p.units) idle += u.power_idle_w;
 
+  auto t_start = std::chrono::steady_clock::now();
+  auto end = t_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(o.time_limit_s));
   // Incumbent from HEFT/PEFT.
   Summary inc;
+  std::string seed_name = "no heuristic (none met the deadline)";
   for (auto* f : {&solve_heft, &solve_peft}) {
     Summary h = f(p, o);
     h.solver = "seed";
     finish_summary(p, o, h);
-    if (h.feasible && (inc.assignment.empty() || h.objective_value < inc.objective_value)) inc = h;
+    if (h.feasible && (inc.assignment.empty() || h.objective_value < inc.objective_value)) {
+      inc = h;
+      seed_name = f == &solve_heft ? "heft" : "peft";
+    }
   }
+  // What the solver hands back when it stops early: the seed, said to be one.
+  auto from_seed = [&](Termination why, const std::string& message) {
+    Summary r;
+    if (!inc.assignment.empty()) {
+      r.assignment = inc.assignment;
+      r.schedule = inc.schedule;
+    }
+    r.termination = why;
+    r.message = message + "; best schedule so far from " + seed_name;
+    return r;
+  };
+  if (interrupt_requested()) return from_seed(Termination::Interrupted, "milp: interrupted before the model was built");
+  // Makespan lower bound (critical path, ceil(work / units), bnb's tail bound): a cut on C_max,
+  // and for latency a proof without any model when the seed already meets it.
+  double mk_lb = sched ? makespan_lower_bound(p, o) : 0.0;
+  bool latency = sched && o.objective == Objective::Latency;
+  bool integral = latency && integral_times(p);
+  if (latency && !inc.assignment.empty() && bound_reaches(mk_lb, inc.objective_value)) {
+    Summary r = from_seed(Termination::Optimal, "");
+    r.optimal = true;
+    r.lower_bound = inc.objective_value;
+    r.message = fmt::format("milp: the {} schedule meets the makespan lower bound {:.6g}: optimal, no model needed", seed_name, mk_lb);
+    return r;
+  }
+  try {
 
   double M = 1;
   for (int i = 0; i < B; ++i) {
@@ -100,6 +195,7 @@ Summary solve_milp(const Problem& p, const Options& o) {
   }
 
   Lp L;
+  L.end = end;
   glp_set_obj_dir(L.lp, GLP_MIN);
   // Assignment binaries with core symmetry broken (§6.2 practical notes): within a group of
   // identical units, the block at topological position k may use only the first k + 1.
@@ -126,6 +222,24 @@ Summary solve_milp(const Problem& p, const Options& o) {
     std::vector<std::pair<int, double>> neg;
     for (auto [c, v] : one) neg.push_back({c, -v});
     L.geq(neg, -1);
+  }
+  // Identical units are used in order (the seed is relabelled to match below): a block goes on the
+  // k-th unit of a group only if a block before it in topological order is on the (k-1)-th.
+  for (int u = 0; u < U; ++u) {
+    int prev = -1;
+    for (int v = u - 1; v >= 0 && prev < 0; --v)
+      if (groups[v] == groups[u]) prev = v;
+    if (prev < 0) continue;
+    std::vector<std::pair<int, double>> before;
+    for (int k = 0; k < B; ++k) {
+      int i = p.topo[k];
+      if (x[i][u] && rank_in_group[u] <= k) {
+        std::vector<std::pair<int, double>> r = before;
+        r.push_back({x[i][u], -1});
+        L.geq(r, 0);
+      }
+      if (x[i][prev]) before.push_back({x[i][prev], 1});
+    }
   }
   auto proc = [&](int i, double sign, std::vector<std::pair<int, double>>& t) {
     for (int u = 0; u < U; ++u)
@@ -173,6 +287,7 @@ Summary solve_milp(const Problem& p, const Options& o) {
   std::vector<std::vector<char>> reach(B, std::vector<char>(B, 0));
   for (auto it = p.topo.rbegin(); it != p.topo.rend(); ++it) {
     int i = *it;
+    L.check();
     for (int s : p.succs[i]) {
       reach[i][s] = 1;
       for (int k = 0; k < B; ++k)
@@ -188,7 +303,26 @@ Summary solve_milp(const Problem& p, const Options& o) {
     // Horizon H: the serial bound M, tightened by the deadline and, for latency, by the
     // incumbent (an optimum is never later than the HEFT/PEFT makespan).
     H = cmax;
-    Ccol = L.col("Cmax", GLP_CV, 0, cmax, o.objective == Objective::Latency ? 1.0 : o.objective == Objective::Energy ? idle : 0.0);
+    if (integral) {
+      // GLPK refuses an integer column with fractional bounds (glp_intopt: GLP_EBOUND).
+      cmax = std::floor(cmax + 1e-6);
+      mk_lb = std::ceil(mk_lb - 1e-9);
+    }
+    if (mk_lb > cmax) {
+      // Only a deadline below the bound can do this (the seed's makespan is at least the bound).
+      if (o.deadline_ms && *o.deadline_ms < mk_lb * (1 - 1e-9)) {
+        Summary r;
+        r.termination = Termination::Infeasible;
+        r.lower_bound = mk_lb;
+        r.message = fmt::format("milp: every schedule takes at least {:.6g} ms, over the deadline", mk_lb);
+        return r;
+      }
+      mk_lb = cmax;
+    }
+    // C_max >= the makespan lower bound (a cut the LP relaxation does not find by itself); an
+    // integer when every time is one, so that GLPK rounds its bounds up.
+    Ccol = L.col("Cmax", integral ? GLP_IV : GLP_CV, mk_lb, cmax,
+                 o.objective == Objective::Latency ? 1.0 : o.objective == Objective::Energy ? idle : 0.0);
     for (int i = 0; i < B; ++i) Scol[i] = L.col(fmt::format("S_{}", i), GLP_CV, 0, H);
     // Valid inequalities that tighten the LP relaxation: C_max is at least each unit's load,
     // and at least the end of block i plus the minimum-cost path that must follow it.
@@ -342,29 +476,60 @@ Summary solve_milp(const Problem& p, const Options& o) {
     for (const auto& [key, c] : ocol) L.seed[c] = inc.schedule.tasks[key.first].start <= inc.schedule.tasks[key.second].start ? 1 : 0;
   }
 
+  // Root LP in slices of at most 250 ms (glp_simplex has no callback): between slices the time
+  // limit and SIGINT/SIGTERM are checked, and the next slice goes on from the same basis.
   glp_smcp sm;
   glp_init_smcp(&sm);
   sm.msg_lev = GLP_MSG_OFF;
+  auto left_ms = [&] { return std::chrono::duration<double, std::milli>(end - std::chrono::steady_clock::now()).count(); };
+  std::string glpk = fmt::format("GLPK {} ({} columns, {} rows)", glp_version(), glp_get_num_cols(L.lp), glp_get_num_rows(L.lp));
+  int lp_ret = 0;
+  for (;;) {
+    if (interrupt_requested()) return from_seed(Termination::Interrupted, "milp: interrupted in the root LP, " + glpk);
+    if (left_ms() <= 0) return from_seed(Termination::TimeLimit, "milp: time limit in the root LP, " + glpk);
+    sm.tm_lim = int(std::clamp(left_ms(), 1.0, 250.0));
+    lp_ret = glp_simplex(L.lp, &sm);
+    if (lp_ret != GLP_ETMLIM) break;
+  }
+  lp_ret = fault("simplex", lp_ret);
+  if (lp_ret != 0)
+    return from_seed(Termination::Failed, fmt::format("milp: GLPK's simplex failed (code {}) at the root, {}", lp_ret, glpk));
   Summary sum;
-  int lp_ret = glp_simplex(L.lp, &sm);
   CallbackData cb{&L};
+  cb.integral = integral;
+  cb.root_bound = latency ? mk_lb : -kInf;
   int ret = -1, status = GLP_UNDEF;
-  if (lp_ret == 0 && glp_get_status(L.lp) == GLP_OPT) {
+  if (glp_get_status(L.lp) == GLP_OPT) {
     glp_iocp io;
     glp_init_iocp(&io);
     io.msg_lev = GLP_MSG_OFF;
     io.presolve = GLP_OFF;  // the heuristic solution is given in the original columns
-    io.tm_lim = int(std::min(o.time_limit_s * 1000.0, 2.0e9));
+    io.tm_lim = int(std::clamp(left_ms(), 1.0, 2.0e9));
     io.mir_cuts = GLP_ON;
     io.cb_func = callback;
     io.cb_info = &cb;
-    ret = glp_intopt(L.lp, &io);
+    ret = fault("intopt", glp_intopt(L.lp, &io));
     status = glp_mip_status(L.lp);
+  } else if (glp_get_status(L.lp) == GLP_NOFEAS) {
+    ret = 0;
+    status = GLP_NOFEAS;
+  } else {
+    return from_seed(Termination::Failed, fmt::format("milp: GLPK's simplex ended at the root with status {} (neither optimal nor "
+                                                      "infeasible), {}", glp_get_status(L.lp), glpk));
   }
   sum.nodes = cb.nodes;
-  bool proven = ret == 0 && status == GLP_OPT;
+  bool stopped = ret == GLP_ESTOP || ret == GLP_ETMLIM || ret == GLP_EMIPGAP;
+  if (ret != 0 && !stopped) {
+    Summary r = from_seed(Termination::Failed, fmt::format("milp: GLPK's branch and cut failed (glp_intopt code {}), {}", ret, glpk));
+    r.nodes = cb.nodes;
+    return r;
+  }
+  bool proven = (ret == 0 && status == GLP_OPT) || (ret == GLP_ESTOP && cb.proven);
+  Termination why = proven                                ? Termination::Optimal
+                    : ret == GLP_ESTOP && cb.stop != Termination::Optimal ? cb.stop
+                    : ret == GLP_ESTOP                    ? Termination::Interrupted
+                                                          : Termination::TimeLimit;
   bool have = status == GLP_OPT || status == GLP_FEAS;
-  std::string glpk = fmt::format("GLPK {} ({} columns, {} rows)", glp_version(), glp_get_num_cols(L.lp), glp_get_num_rows(L.lp));
   if (have) {
     sum.assignment.assign(B, -1);
     for (int i = 0; i < B; ++i)
@@ -380,9 +545,12 @@ Summary solve_milp(const Problem& p, const Options& o) {
       sum.schedule = async_schedule(p, sum.assignment, order, false);
     }
     sum.optimal = proven;
-    sum.termination = proven ? Termination::Optimal : ret == GLP_ETMLIM ? Termination::TimeLimit : Termination::Interrupted;
-    sum.message = glpk + (proven ? ": optimum proven" : ": stopped before proving optimality (" + to_string(sum.termination) + ")");
+    sum.termination = why;
+    sum.message = "milp: " + glpk + (proven ? (ret == 0 ? ": optimum proven" : ": stopped when the bound met the incumbent, optimum proven")
+                                            : ": stopped before proving optimality (" + to_string(why) + ")");
     if (proven) sum.lower_bound = glp_mip_obj_val(L.lp);
+    else if (cb.bound > -kInf) sum.lower_bound = cb.bound;
+    else if (latency) sum.lower_bound = mk_lb;
   } else if (status == GLP_NOFEAS && ret == 0) {
     // The cutoff (<= incumbent) may have excluded everything only through round-off: keep the
     // incumbent, which is then optimal; with no incumbent the deadline is infeasible.
@@ -390,21 +558,23 @@ Summary solve_milp(const Problem& p, const Options& o) {
       sum.assignment = inc.assignment;
       sum.schedule = inc.schedule;
       sum.optimal = true;
+      sum.lower_bound = inc.objective_value;
       sum.termination = Termination::Optimal;
-      sum.message = glpk + ": nothing better than the HEFT/PEFT seed exists";
+      sum.message = "milp: " + glpk + ": nothing better than the " + seed_name + " seed exists";
     } else {
       sum.termination = Termination::Infeasible;
-      sum.message = glpk + ": no mapping meets the deadline";
+      sum.message = "milp: " + glpk + ": no mapping meets the deadline";
     }
   } else {
-    if (!inc.assignment.empty()) {
-      sum.assignment = inc.assignment;
-      sum.schedule = inc.schedule;
-    }
-    sum.termination = ret == GLP_ETMLIM ? Termination::TimeLimit : Termination::Interrupted;
-    sum.message = glpk + fmt::format(": no integer solution (glp_intopt returned {}, LP {}); seed kept", ret, lp_ret);
+    Summary r = from_seed(why, fmt::format("milp: {}: no integer solution before it stopped ({})", glpk, to_string(why)));
+    r.nodes = cb.nodes;
+    if (latency) r.lower_bound = std::max(mk_lb, cb.bound);
+    return r;
   }
   return sum;
+  } catch (const BuildStopped& e) {
+    return from_seed(e.why, fmt::format("milp: stopped ({}) while building the model ({} rows and columns so far)", to_string(e.why), e.added));
+  }
 }
 
 }  // namespace adequa::partition

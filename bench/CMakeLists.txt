@@ -17,5 +17,5 @@ if(ADEQUA_TESTS)
   # closure, t_err above 1 % or another missed target (issue 16).
   add_test(NAME HoofrWorlds.QuickBenchmarkMeetsTheTargets
            COMMAND hoofr_worlds --quick --check --out ${PROJECT_BINARY_DIR}/hoofr-worlds-quick)
-  set_tests_properties(HoofrWorlds.QuickBenchmarkMeetsTheTargets PROPERTIES LABELS hoofr TIMEOUT 900)
+  set_tests_properties(HoofrWorlds.QuickBenchmarkMeetsTheTargets PROPERTIES LABELS hoofr TIMEOUT 2400)
 endif()

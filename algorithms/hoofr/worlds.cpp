@@ -37,6 +37,19 @@ json WorldSpec::to_json() const {
           {"frames", frames}, {"speed", speed}, {"lighting", lighting}, {"sensor_noise", sensor_noise}, {"seed", seed}};
 }
 
+WorldSpec WorldSpec::from_json(const json& j) {
+  WorldSpec s;
+  s.name = j.at("name").get<std::string>();
+  s.route = synthworld::parse_route_kind(j.at("route").get<std::string>());
+  s.laps = j.at("laps").get<int>();
+  s.frames = j.at("frames").get<int>();
+  s.speed = j.at("speed").get<double>();
+  s.lighting = j.at("lighting").get<std::string>();
+  s.sensor_noise = j.at("sensor_noise").get<double>();
+  s.seed = j.at("seed").get<std::uint64_t>();
+  return s;
+}
+
 std::vector<WorldSpec> benchmark_worlds(bool quick) {
   using synthworld::RouteKind;
   std::vector<WorldSpec> w;
@@ -159,6 +172,43 @@ json WorldResult::to_json() const {
           {"render_s", render_s},
           {"passed", failures.empty()},
           {"failures", failures}};
+}
+
+namespace {
+TrajectoryMetrics metrics_from_json(const json& j) {
+  TrajectoryMetrics m;
+  m.poses = j.at("poses").get<std::size_t>();
+  m.path_length = j.at("path_length_m").get<double>();
+  m.ate_rmse = j.at("ate_rmse_m").get<double>();
+  m.ate_percent = j.at("ate_percent_of_path").get<double>();
+  m.final_error = j.at("final_error_m").get<double>();
+  m.translation_percent = j.at("translation_error_percent").get<double>();
+  m.kitti_t_err = j.at("kitti_t_err_percent").get<double>();
+  m.kitti_r_err = j.at("kitti_r_err_deg_per_100m").get<double>();
+  m.kitti_segments = j.at("kitti_segments").get<std::size_t>();
+  return m;
+}
+}  // namespace
+
+WorldResult WorldResult::from_json(const json& j) {
+  WorldResult r;
+  r.spec = WorldSpec::from_json(j.at("world"));
+  r.frames = j.at("frames").get<std::int64_t>();
+  r.raw = metrics_from_json(j.at("raw"));
+  r.corrected = metrics_from_json(j.at("corrected"));
+  r.loops = j.at("loops").get<int>();
+  r.loop_list = j.at("loop_list");
+  r.true_loops = j.at("true_loops").get<int>();
+  r.false_loops = j.at("false_loops").get<int>();
+  r.revisit_events = j.at("revisit_events").get<int>();
+  r.revisit_events_closed = j.at("revisit_events_closed").get<int>();
+  r.lost = j.at("lost").get<int>();
+  r.relocalised = j.at("relocalised").get<int>();
+  r.keyframes = j.at("keyframes").get<int>();
+  r.ms_per_frame = j.at("ms_per_frame").get<double>();
+  r.render_s = j.at("render_s").get<double>();
+  r.failures = j.at("failures").get<std::vector<std::string>>();
+  return r;
 }
 
 WorldResult run_world(const WorldSpec& spec, const WorldRunOptions& o) {

@@ -26,6 +26,7 @@ struct WorldSpec {
   std::uint64_t seed = 1;
   synthworld::SynthOptions synth_options() const;
   json to_json() const;
+  static WorldSpec from_json(const json& j);
 };
 
 // The benchmark's worlds: the full list (at least 24, both routes, 1-3 laps, 400-2000 frames,
@@ -56,6 +57,7 @@ struct WorldResult {
   double render_s = 0;
   std::vector<std::string> failures;  // targets not met, in words
   json to_json() const;
+  static WorldResult from_json(const json& j);  // what to_json wrote (a benchmark's per-world file)
 };
 
 struct WorldRunOptions {

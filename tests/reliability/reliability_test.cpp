@@ -52,9 +52,9 @@ constexpr bool kSanitized = true;
 constexpr bool kSanitized = false;
 #endif
 
-// Runs `adequa ARGS`; with a signal, sends it once `wait_for` exists and `after_s` more seconds
-// have passed (or after `delay_s` when wait_for is empty), as a user's Ctrl-C or a batch system's
-// SIGTERM would.
+// Runs `adequa ARGS`; with a signal, sends it once the command catches it and `wait_for` exists
+// and `after_s` more seconds have passed (or after `delay_s` when wait_for is empty), as a user's
+// Ctrl-C or a batch system's SIGTERM would.
 Result run_adequa(const std::string& args, const char* signal = nullptr, const fs::path& wait_for = {}, double delay_s = 1.0,
                   double after_s = 0) {
   fs::path out = tmp_root() / "stdout.txt", err = tmp_root() / "stderr.txt";
@@ -64,7 +64,16 @@ Result run_adequa(const std::string& args, const char* signal = nullptr, const f
     std::string wait = wait_for.empty() ? "sleep " + std::to_string(delay_s)
                                         : "for i in \\$(seq 1 2400); do [ -e " + q(wait_for) + " ] && break; sleep 0.05; done" +
                                               (after_s > 0 ? "; sleep " + std::to_string(after_s) : std::string());
-    cmd = "bash -c \"" + base + " & pid=\\$!; " + wait + "; kill -" + signal + " \\$pid; wait \\$pid\"";
+    // A background job of a non-interactive shell starts with SIGINT ignored, and a signal that
+    // arrives before the command installs its handler is lost (SIGINT) or kills it (SIGTERM): on a
+    // loaded machine start-up can take longer than delay_s. So first wait (at most 60 s) until
+    // /proc says the signal is caught.
+    const std::string bit = std::string(signal) == "INT" ? "2" : std::string(signal) == "TERM" ? "16384" : "";
+    const std::string caught = bit.empty() ? std::string()
+                                           : "for i in \\$(seq 1 1200); do [ -e /proc/\\$pid ] || break; m=\\$(awk '/^SigCgt/{print \\$2}' /proc/\\$pid/status "
+                                             "2>/dev/null); [ -n \\\"\\$m\\\" ] && (( 0x\\$m & " +
+                                                 bit + " )) && break; sleep 0.05; done; ";
+    cmd = "bash -c \"" + base + " & pid=\\$!; " + caught + wait + "; kill -" + signal + " \\$pid; wait \\$pid\"";
   } else {
     cmd = base;
   }
@@ -137,9 +146,21 @@ TEST(Interruption, SigintDuringExhaustivePartitionWritesNothingOrAMarkedComplete
 // Branch and bound and annealing start from the HEFT/PEFT mapping, so an interrupted search
 // always has a best-so-far: it must be written, whole and marked.
 TEST(Interruption, SigtermDuringBranchAndBoundKeepsTheBestMappingMarked) {
-  fs::path stg = write_stg("big40.stg", 40, 5), out = tmp_root() / "bnb" / "mapping.json";
+  // An instance bnb cannot prove within 2 s (with the bounds for identical units most random STG
+  // instances are proven at once): the first of a few seeds whose 2 s run ends unproven.
+  fs::path out = tmp_root() / "bnb" / "mapping.json", stg;
   fs::create_directories(out.parent_path());
-  std::string args = "partition --stg " + q(stg) + " --cores 6 --model async";
+  std::string args;
+  for (std::uint32_t seed = 5; seed < 25 && stg.empty(); ++seed) {
+    const fs::path f = write_stg("hard" + std::to_string(seed) + ".stg", 60, seed);
+    const std::string a = "partition --stg " + q(f) + " --cores 3 --model async";
+    const Result probe = run_adequa(a + " --solver bnb --time-limit-s 2 --json");
+    if (probe.code == 0 && !json::parse(probe.out).value("optimal", true)) {
+      stg = f;
+      args = a;
+    }
+  }
+  ASSERT_FALSE(stg.empty()) << "every probed instance was proven within 2 s";
   Result r = run_adequa(args + " --solver bnb --time-limit-s 3000 --out " + q(out), "TERM");
   expect_interrupted_mapping(r, out, args, true);
 }

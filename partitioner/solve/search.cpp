@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <random>
 
 #include <fmt/format.h>
 
@@ -500,6 +501,7 @@ class IdenticalSearch {
     start_.assign(B_, 0);
     finish_.assign(B_, 0);
     head_.assign(B_, 0);
+    ready_.assign(B_, 0);
     waiting_.resize(B_);
     for (int i = 0; i < B_; ++i) waiting_[i] = int(p.preds[i].size());
     free_.assign(U_, 0);
@@ -515,11 +517,30 @@ class IdenticalSearch {
   Result run() {
     res_.root_bound = bound();
     res_.best = best_;
-    if (!cut(res_.root_bound)) dfs(0, 0.0, -1);
+    // Restarts: runs of a growing node budget, each with the priorities of equal-bound children
+    // perturbed differently (seeded, so deterministic), until one run ends by itself. Every run is
+    // the whole tree in another order, so the last one is a complete search; the earlier ones
+    // find good schedules where one long dive would stay stuck in one subtree.
+    long long budget = 4096;
+    for (int run = 0; !cut(res_.root_bound); ++run, budget += budget / 2) {
+      noise_.assign(B_, 0.0);
+      if (run > 0) {
+        std::mt19937 rng{unsigned(run)};
+        std::uniform_real_distribution<double> u01(0, 1);
+        for (auto& x : noise_) x = u01(rng);
+      }
+      budget_ = budget;
+      run_nodes_ = 0;
+      budget_hit_ = false;
+      dfs(0, 0.0, -1);
+      ++restarts_;
+      if (!budget_hit_ || proven_early_ || lim_.stop != Termination::Optimal) break;
+    }
     res_.best = best_;
     res_.nodes = nodes_;
     return res_;
   }
+  int restarts() const { return restarts_; }
   bool proven_early() const { return proven_early_; }
   // What is proven when a limit stopped the search: the least bound of the subtrees left open.
   double stop_bound() const { return stop_bound_; }
@@ -530,6 +551,13 @@ class IdenticalSearch {
     double st, bound;
   };
   bool cut(double b) const { return reaches(b, best_) || b > deadline_; }
+  // The order of the list among blocks of equal start: zero-cost blocks first (a zero-cost block
+  // needs a unit no block runs on at that instant, and one starting then would hold it), then
+  // topological position.
+  bool list_before(int i, int j) const {
+    if ((w_[i] > 0) != (w_[j] > 0)) return w_[i] == 0;
+    return topo_pos_[i] < topo_pos_[j];
+  }
   // The least bound over what is still open, with the incumbent: children are sorted by bound, so
   // at each level on the path the next child not yet searched holds that level's least bound.
   // after: the child at level `depth` has just been searched; else the node entered at `depth`
@@ -617,6 +645,10 @@ class IdenticalSearch {
       stop_bound_ = open_bound(placed, false);
       return;
     }
+    if (++run_nodes_ > budget_) {
+      budget_hit_ = true;
+      return;
+    }
     if (placed == B_) {
       leaf();
       return;
@@ -625,14 +657,38 @@ class IdenticalSearch {
     kids.clear();
     int u = min_unit();
     double fmin = free_[u];
+    // Active schedules: a ready block j that would fit whole, on some unit, before a child's start
+    // (max(fmin, ready_j) + w_j <= start) would be left idle there by every completion of that
+    // child, which is then not active: such children are not generated. The two smallest ends of
+    // ready blocks of positive cost, so that a child is not compared with itself; zero-cost ready
+    // blocks apart (one that can start at the child's start may also be listed before it).
+    double e1 = kInf, e2 = kInf;
+    int j1 = -1;
+    zero_ready_.clear();
     for (int i = 0; i < B_; ++i) {
-      if (a_[i] >= 0 || waiting_[i] || (class_prev_[i] >= 0 && a_[class_prev_[i]] < 0)) continue;
+      if (a_[i] >= 0 || waiting_[i]) continue;
       double r = 0;
       for (int pr : p_.preds[i]) r = std::max(r, finish_[pr]);
+      ready_[i] = r;
+      double e = std::max(fmin, r) + w_[i];
+      if (w_[i] == 0) zero_ready_.push_back(i);
+      else if (e < e1) e2 = e1, e1 = e, j1 = i;
+      else e2 = std::min(e2, e);
+    }
+    for (int i = 0; i < B_; ++i) {
+      if (a_[i] >= 0 || waiting_[i] || (class_prev_[i] >= 0 && a_[class_prev_[i]] < 0)) continue;
+      double r = ready_[i];
       double st = std::max({r, prev_start, fmin});
-      // The list is sorted by (start, topological position): a tie in start must come later in
-      // topological order than the block placed just before.
-      if (prev >= 0 && st == prev_start && topo_pos_[i] < topo_pos_[prev]) continue;
+      // The list is sorted by (start, zero cost first, topological position): a tie in start must
+      // come later in that order than the block placed just before.
+      if (prev >= 0 && st == prev_start && list_before(i, prev)) continue;
+      if ((i == j1 ? e2 : e1) <= st) continue;
+      bool idle_zero = false;
+      for (int j : zero_ready_) {
+        double e = std::max(fmin, ready_[j]);
+        idle_zero = idle_zero || (j != i && (e < st || (e == st && list_before(j, i))));
+      }
+      if (idle_zero) continue;
       double old_free = free_[u], old_mk = mk_, old_now = now_;
       place(i, st, u);
       mk_ = std::max(mk_, finish_[i]);
@@ -644,7 +700,8 @@ class IdenticalSearch {
     }
     std::sort(kids.begin(), kids.end(), [&](const Child& x, const Child& y) {
       if (x.bound != y.bound) return x.bound < y.bound;
-      if (bl_[x.i] != bl_[y.i]) return bl_[x.i] > bl_[y.i];
+      double px = bl_[x.i] * (1 + 0.5 * noise_[x.i]), py = bl_[y.i] * (1 + 0.5 * noise_[y.i]);
+      if (px != py) return px > py;
       return topo_pos_[x.i] < topo_pos_[y.i];
     });
     for (pos_[placed] = 0; pos_[placed] < int(kids.size()); ++pos_[placed]) {
@@ -658,7 +715,7 @@ class IdenticalSearch {
       dfs(placed + 1, k.st, k.i);
       unplace(k.i);
       free_[u] = old_free, mk_ = old_mk, now_ = old_now;
-      if (lim_.stop != Termination::Optimal || proven_early_) return;
+      if (lim_.stop != Termination::Optimal || proven_early_ || budget_hit_) return;
       // A better schedule: stop as soon as nothing left open can beat it.
       if (best_ < before && reaches(open_bound(placed, true), best_)) {
         proven_early_ = true;
@@ -673,13 +730,14 @@ class IdenticalSearch {
   Limits& lim_;
   int B_ = 0, U_ = 0;
   bool integral_ = false;
-  std::vector<double> w_, bl_, start_, finish_, head_, free_, sorted_free_;
-  std::vector<int> topo_pos_, by_tail_, class_prev_, waiting_, pos_;
+  std::vector<double> w_, bl_, start_, finish_, head_, free_, sorted_free_, ready_, noise_;
+  std::vector<int> topo_pos_, by_tail_, class_prev_, waiting_, pos_, zero_ready_;
   Assignment a_;
   std::vector<std::vector<Child>> kids_;
   double best_ = kInf, deadline_ = kInf, mk_ = 0, now_ = 0, stop_bound_ = 0;
-  bool proven_early_ = false;
-  long long nodes_ = 0;
+  bool proven_early_ = false, budget_hit_ = false;
+  long long nodes_ = 0, run_nodes_ = 0, budget_ = 0;
+  int restarts_ = 0;
   Result res_;
 };
 
@@ -725,7 +783,8 @@ Summary run_search(const Problem& p, const Options& o, const Config& cfg, const 
     else if (r.nodes == 0)
       sum.message = fmt::format("{}{}: optimum proven at the root (lower bound {:.6g} = the seed's value)", what, how, r.root_bound);
     else
-      sum.message = fmt::format("{}{}: {}, optimum proven", what, how, proven_early ? "stopped when the bound met the incumbent" : "search complete");
+      sum.message = fmt::format("{}{}: {}, optimum proven", what, how,
+                                proven_early ? "stopped when the bound met the incumbent" : "search complete");
   } else {
     sum.termination = complete ? Termination::Infeasible : lim.stop;
     sum.message = complete ? what + ": search complete, no mapping meets the deadline" : what + ": stopped (" + to_string(lim.stop) + ") before finding a mapping";

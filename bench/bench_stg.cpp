@@ -158,11 +158,14 @@ int main(int argc, char** argv) {
                        r.optimal ? "proven" : "      ", r.lower_bound, t, r.upper,
                        r.lower == r.upper ? "" : fmt::format(" (open, >= {})", r.lower).c_str());
           if (r.optimal && (r.lower == r.upper ? r.value != double(r.upper) : r.value < double(r.lower)))
-            problems.push_back(fmt::format("{} on {} cores: {} claims the optimum {} against the published {}", file, c, name, r.value, r.upper));
+            problems.push_back(fmt::format("{} on {} cores: {} claims the optimum {} against the published {}", file, c, name, r.value,
+                                           r.upper));
           if (r.value < double(r.lower) - 1e-9)
-            problems.push_back(fmt::format("{} on {} cores: {} found {} below the published lower bound {}", file, c, name, r.value, r.lower));
+            problems.push_back(fmt::format("{} on {} cores: {} found {} below the published lower bound {}", file, c, name, r.value,
+                                           r.lower));
           if (r.lower_bound > double(r.upper) + 1e-9)
-            problems.push_back(fmt::format("{} on {} cores: {} bound {} above the published value {}", file, c, name, r.lower_bound, r.upper));
+            problems.push_back(fmt::format("{} on {} cores: {} bound {} above the published value {}", file, c, name, r.lower_bound,
+                                           r.upper));
           if ((name == "bnb" || name == "milp") && t > limit + 1)
             problems.push_back(fmt::format("{} on {} cores: {} took {:.2f} s with a limit of {} s", file, c, name, t, limit));
           if (best.solver.empty() || r.value < best.value) {
@@ -213,8 +216,9 @@ int main(int argc, char** argv) {
           tmax = std::max(tmax, r.time_s);
         }
         if (!n) continue;
-        std::printf("| %d | %d | %s | %d | %d | %.2f %% | %.2f %% | %d | %s | %s |\n", size, c, name.c_str(), n, hits, 100 * g / n, 100 * gmax,
-                    proven, name == "best" ? "" : fmt::format("{:.3f}", t / n).c_str(), name == "best" ? "" : fmt::format("{:.3f}", tmax).c_str());
+        std::string tm = name == "best" ? "" : fmt::format("{:.3f}", t / n), tx = name == "best" ? "" : fmt::format("{:.3f}", tmax);
+        std::printf("| %d | %d | %s | %d | %d | %.2f %% | %.2f %% | %d | %s | %s |\n", size, c, name.c_str(), n, hits, 100 * g / n,
+                    100 * gmax, proven, tm.c_str(), tx.c_str());
       }
   std::printf("\n%zu runs in %.0f s; time limit %.0f s per exact solver and instance\n", rows.size(), total, limit);
   if (problems.empty()) std::printf("no claimed optimum differs from the published one; no limit overrun by more than 1 s\n");

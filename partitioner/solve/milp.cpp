@@ -573,7 +573,8 @@ Summary solve_milp(const Problem& p, const Options& o) {
   }
   return sum;
   } catch (const BuildStopped& e) {
-    return from_seed(e.why, fmt::format("milp: stopped ({}) while building the model ({} rows and columns so far)", to_string(e.why), e.added));
+    return from_seed(e.why,
+                     fmt::format("milp: stopped ({}) while building the model ({} rows and columns so far)", to_string(e.why), e.added));
   }
 }
 

@@ -9,6 +9,7 @@
 
 #include "algorithms/hoofr/opencl/ocl_hoofr.hpp"
 #include "algorithms/hoofr/pair_table.hpp"
+#include "harness/model/paper_mapping.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/plot.hpp"
@@ -360,17 +361,8 @@ std::unique_ptr<BlockImpl> HoofrSlam::make_block(const BlockSpec& b, Unit& unit)
 }
 
 std::optional<Mapping> HoofrSlam::accel_mapping(const Platform& p) const {
-  // Table VI of the founding paper moves Mapping and Loop detection to the GPU (47 % faster
-  // each); Extraction keeps its CPU time (8.6 ms in every column), and Map processing, a
-  // sequential pose-graph optimisation, stays on the CPU as in the paper (its opencl kind moves
-  // only the conversions around the host's Ceres solve to the device).
-  const UnitSpec* acc = p.first_of_kind("opencl");
-  const UnitSpec* cpu = p.first_of_kind("cpu");
-  if (!acc || !cpu) return std::nullopt;
-  Mapping m;
-  for (const BlockSpec& b : graph_.blocks)
-    m.assignment[b.id] = (b.id == "mapping" || b.id == "loop_detection") ? acc->id : cpu->id;
-  return m;
+  // The paper's CPU-GPU version (Table VI) is data, defined once: profiles/paper/hoofr-paper.mapping.json.
+  return paper_accel_mapping("hoofr", graph_, p);
 }
 
 std::vector<Eigen::Isometry3d> HoofrSlam::trajectory() const {
@@ -458,6 +450,17 @@ json HoofrSlam::summary() const {
     const Eigen::Isometry3d g0 = gt.front().inverse();
     for (auto& g : gt) g = g0 * g;
     s["metrics"] = evaluate_trajectory(gt, est).to_json();
+    // Each accepted closure scored against the ground truth: false when the two frames' true
+    // positions are more than 5 m apart (issue 16's definition, as in bench/hoofr_worlds).
+    int truthful = 0, wrong = 0;
+    for (const json& l : loops) {
+      const std::int64_t q = l["query_frame"].get<std::int64_t>(), m = l["match_frame"].get<std::int64_t>();
+      auto gq = log_->ground_truth.find(q), gm = log_->ground_truth.find(m);
+      if (gq == log_->ground_truth.end() || gm == log_->ground_truth.end()) continue;
+      ((gq->second.translation() - gm->second.translation()).norm() > 5.0 ? wrong : truthful) += 1;
+    }
+    s["metrics"]["loop_closures_true"] = truthful;
+    s["metrics"]["loop_closures_false"] = wrong;
   }
   return s;
 }

@@ -8,6 +8,7 @@
 #include "algorithms/ratslam/alignment.hpp"
 #include "algorithms/ratslam/opencl/opencl_blocks.hpp"
 #include "harness/eval/trajectory.hpp"
+#include "harness/model/paper_mapping.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/plot.hpp"
@@ -42,16 +43,9 @@ std::unique_ptr<BlockImpl> RatSlamAlgorithm::make_block(const BlockSpec& block, 
 }
 
 std::optional<Mapping> RatSlamAlgorithm::accel_mapping(const Platform& p) const {
-  // Fig. 6 of the paper: image processing, template generation and matching (FB1), the pose-cell
-  // side (FB2, FB3) and the experience map (FB4, FB5) on the GPU — its Table IV times FB4 on the
-  // CPU-GPU platform at 84.81 ms against 133.93 ms on the multi-core CPU; Source and Sink (I/O)
-  // stay on the CPU.
-  const UnitSpec* acc = p.first_of_kind("opencl");
-  const UnitSpec* cpu = p.first_of_kind("cpu");
-  if (!acc || !cpu) return std::nullopt;
-  Mapping m;
-  for (const auto& b : graph_.blocks) m.assignment[b.id] = b.has_kind("opencl") ? acc->id : cpu->id;
-  return m;
+  // The paper's CPU-GPU version (Fig. 6: every FB on the GPU) is data, defined once:
+  // profiles/paper/ratslam-paper.mapping.json.
+  return paper_accel_mapping("ratslam", graph_, p);
 }
 
 void RatSlamAlgorithm::end_run(int, const fs::path& out, bool complete) {

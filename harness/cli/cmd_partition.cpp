@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "harness/cli/command.hpp"
+#include "harness/model/paper_mapping.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/hash.hpp"
@@ -39,12 +40,6 @@ std::pair<std::string, std::string> parse_assign(const std::string& flag, const 
 }
 
 json file_input(const std::string& path) { return {{"path", path}, {"hash", file_hash(path)}}; }
-
-std::string pick_auto(const partition::Problem& p, const partition::Options& o) {
-  if (o.model == partition::Model::Sync)
-    return partition::not_applicable("mincut", p, o).empty() ? "mincut" : p.num_blocks() <= o.max_exhaustive_blocks ? "exhaustive" : "anneal";
-  return p.num_blocks() <= 12 ? "bnb" : "peft";
-}
 
 // A search stopped by SIGINT/SIGTERM still hands back its best mapping so far; it is written
 // whole (write_file_atomic) and marked "interrupted": true so that nobody takes it for the result
@@ -124,6 +119,11 @@ void run_partition(const PartitionArgs& a) {
   if (!a.evaluate.empty()) {
     // Predict a given mapping (for example the paper's) under the same model.
     Mapping m = Mapping::load(a.evaluate);
+    // A paper mapping (profiles/paper/*-paper.mapping.json) names the executable graph's blocks;
+    // on the paper's own graph it is read through its paper_blocks.
+    bool covers = true;
+    for (const auto& b : g.blocks) covers = covers && m.assignment.count(b.id);
+    if (!covers && m.extra.contains("paper_blocks")) m = to_paper_graph(m, g, a.evaluate);
     partition::Summary s;
     s.solver = "given";
     s.assignment = partition::assignment_from(p, m, a.evaluate);
@@ -186,7 +186,7 @@ void run_partition(const PartitionArgs& a) {
     return;
   }
 
-  o.solver = a.solver == "auto" ? pick_auto(p, o) : a.solver;
+  o.solver = a.solver == "auto" ? partition::auto_solver(p, o) : a.solver;
   partition::Summary s = partition::solve(p, o);
   bool interrupted = was_interrupted(s);
   if (a.json_out) {

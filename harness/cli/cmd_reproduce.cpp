@@ -74,6 +74,12 @@ void run(const ReproduceArgs& a) {
   }
   if (a.json) print_json(r.summary);
   else std::printf("report: %s\n", r.report.c_str());
+  if (!r.invalid.empty() || !r.failed.empty()) {
+    std::string why;
+    for (const auto& i : r.invalid) why += (why.empty() ? "" : "; ") + ("INVALID " + i);
+    for (const auto& f : r.failed) why += (why.empty() ? "" : "; ") + ("FAILED " + f);
+    throw ResultFailure("the report is written, but it holds results that are not results: " + why);
+  }
 }
 
 void register_reproduce(CLI::App& app) {

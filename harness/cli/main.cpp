@@ -53,6 +53,9 @@ int main(int argc, char** argv) {
   } catch (const Interrupted&) {
     std::fprintf(stderr, "adequa: interrupted; completed work was kept\n");
     return 130;
+  } catch (const ResultFailure& e) {
+    std::fprintf(stderr, "adequa: failed: %s\n", e.what());
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "adequa: internal error: %s\n", e.what());
     return 1;

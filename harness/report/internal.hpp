@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "harness/model/profile.hpp"
+#include "harness/report/plan.hpp"
 #include "harness/report/records.hpp"
 
 namespace adequa::report {
@@ -21,7 +22,8 @@ struct MeasuredProfile {
 // frames, callgrind events from <study>/profile when complete. `fit_runs_only`: use only the
 // first half of each folder's complete runs (the rest are kept to check predictions against).
 MeasuredProfile measured_profile(const std::filesystem::path& study_dir, const std::vector<std::string>& modes,
-                                 const std::filesystem::path& report_root, bool fit_runs_only = false);
+                                 const std::filesystem::path& report_root, bool fit_runs_only = false, const Study* study = nullptr);
+// (With a study, a mapping that breaks the study's accuracy gates feeds nothing: accuracy.hpp.)
 
 // The complete runs of f split for prediction checks: the first ceil(n/2) fit, the others check
 // (all of them when there is a single run).

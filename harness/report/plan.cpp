@@ -17,7 +17,7 @@ std::vector<std::string> strings(const JsonView& v) {
 Study parse_study(const JsonView& v) {
   v.require_object();
   v.allow_only({"id", "algorithm", "preset", "title", "dataset", "options", "modes", "profile", "partition", "growth", "table1_paper",
-                "comment"});
+                "accuracy", "comment"});
   Study s;
   s.id = v.at("id").get_string();
   s.algorithm = v.at("algorithm").get_string();
@@ -37,6 +37,27 @@ Study parse_study(const JsonView& v) {
       sd.seed = std::uint64_t(sy.int_or("seed", 1));
       sd.extra_frames = int(sy.int_or("extra_frames", 0));
       s.synth = sd;
+    }
+  }
+  if (v.has("accuracy")) {
+    JsonView a = v.at("accuracy");
+    a.allow_only({"gates", "agree_rel", "agree_abs", "comment"});
+    if (a.has("agree_rel")) s.accuracy_agree_rel = a.at("agree_rel").get_nonneg_number();
+    if (a.has("agree_abs")) s.accuracy_agree_abs = a.at("agree_abs").get_nonneg_number();
+    JsonView gs = a.at("gates");
+    gs.require_array();
+    for (std::size_t i = 0; i < gs.size(); ++i) {
+      JsonView g = gs.at(i);
+      g.allow_only({"metric", "label", "max", "max_of", "factor", "slack", "required", "comment"});
+      AccuracyGate ag;
+      ag.metric = g.at("metric").get_string();
+      ag.label = g.string_or("label", ag.metric);
+      if (g.has("max")) ag.max = g.at("max").get_number();
+      ag.max_of = g.string_or("max_of", "");
+      if (g.has("factor")) ag.factor = g.at("factor").get_nonneg_number();
+      if (g.has("slack")) ag.slack = g.at("slack").get_nonneg_number();
+      ag.required = g.bool_or("required", ag.max || !ag.max_of.empty());
+      s.accuracy.push_back(ag);
     }
   }
   if (v.has("options")) {

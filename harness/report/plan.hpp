@@ -37,6 +37,19 @@ struct PaperTable1Row {
   double cpu = 0, reads = 0, writes = 0;
 };
 
+// An accuracy gate of a study (issue 17): a mapping whose runs break one is INVALID. `metric` is
+// a key path into the run's summary.json ("metrics.kitti_t_err_percent", "map_error_m"); the
+// gate holds when the value is at most `max`, or at most the value of `max_of` (another key path,
+// "the map must beat dead reckoning"), times `factor`, plus `slack`. A missing metric breaks the gate when
+// `required`. An entry with neither bound is only shown (e.g. the number of KITTI segments).
+struct AccuracyGate {
+  std::string metric, label;
+  std::optional<double> max;
+  std::string max_of;
+  double factor = 1, slack = 0;  // max_of: value <= factor x limit + slack
+  bool required = true;
+};
+
 struct Study {
   std::string id, algorithm, preset, title;
   std::optional<SynthDataset> synth;   // default dataset
@@ -49,6 +62,10 @@ struct Study {
   std::optional<GrowthSpec> growth;
   std::vector<PaperTable1Row> table1_paper;
   std::string table1_source;           // "Table I (i7 @ 1.8 GHz)"
+  std::vector<AccuracyGate> accuracy;  // gates; every gate's metric is shown beside the timings
+  // Mappings run the same algorithm, so their accuracy must agree: a metric of one mapping more
+  // than this relative amount (plus accuracy_agree_abs) from the cpu mapping's is flagged.
+  double accuracy_agree_rel = 0.05, accuracy_agree_abs = 1e-6;
 };
 
 struct TableColumn {

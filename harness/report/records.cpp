@@ -146,6 +146,7 @@ json Cell::to_json() const {
   }
   j["mean_ms"] = mean;
   j["std_ms"] = std;
+  j["ci95_ms"] = std::isnan(ci95) ? json(nullptr) : json(ci95);
   j["p5_ms"] = p5;
   j["p95_ms"] = p95;
   j["n_runs"] = n_runs;
@@ -229,6 +230,7 @@ Cell cell_from(const RunFolder& f, const std::vector<std::string>& blocks, bool 
   c.available = true;
   std::tie(c.mean, c.std) = mean_std(c.per_run);
   c.n_runs = int(c.per_run.size());
+  c.ci95 = mean_ci(c.per_run).half_width;
   SampleStats st = compute_stats(samples);
   c.p5 = st.p5;
   c.p95 = st.p95;

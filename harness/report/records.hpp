@@ -67,6 +67,7 @@ struct Cell {
   bool available = false;
   std::string why;  // when not available
   double mean = 0, std = 0, p5 = 0, p95 = 0;
+  double ci95 = 0;                  // half-width of the 95 % confidence interval of the mean over run means (Student's t); NaN for n < 2
   int n_runs = 0;
   std::int64_t frames = 0;          // frames over all counted runs
   std::vector<double> per_run;      // each run's mean ms per frame

@@ -8,6 +8,8 @@
 
 #include "harness/graph/graph.hpp"
 #include "harness/model/mapping.hpp"
+#include "harness/model/paper_mapping.hpp"
+#include "harness/report/accuracy.hpp"
 #include "harness/report/cpu_load.hpp"
 #include "harness/report/internal.hpp"
 #include "harness/report/reproduce_log.hpp"
@@ -46,13 +48,14 @@ RunFolder subset(const RunFolder& f, const std::vector<int>& runs) {
   return s;
 }
 
-MeasuredProfile measured_profile(const fs::path& sdir, const std::vector<std::string>& modes, const fs::path& root, bool fit_only) {
+MeasuredProfile measured_profile(const fs::path& sdir, const std::vector<std::string>& modes, const fs::path& root, bool fit_only,
+                                 const Study* study) {
   MeasuredProfile mp;
   mp.profile.meta = {{"source", "adequa reproduce: mean time per invocation from the records of the mapping runs"},
                      {"fit_runs_only", fit_only}};
   for (const std::string& mode : modes) {
     if (mode == "partitioned") continue;
-    RunFolder f = read_run_folder(sdir / mode, mode, root);
+    RunFolder f = study ? read_study_folder(sdir / mode, mode, root, *study) : read_run_folder(sdir / mode, mode, root);
     if (!f.usable()) continue;
     if (fit_only) f = subset(f, fit_runs(f));
     std::map<std::string, std::string> kind_of;
@@ -171,6 +174,10 @@ double value_at(const std::map<std::int64_t, double>& m, std::int64_t frame) {
 struct StudyFacts {
   std::string id, title;
   double frame_cpu = NAN, frame_multi = NAN, multi_acc = NAN;
+  std::vector<double> runs_cpu, runs_multi;        // per-run means behind frame_cpu / frame_multi
+  std::string multi_verdict;                      // Welch's t test, multicore against cpu
+  double multi_p = NAN;
+  std::vector<std::string> invalid;               // INVALID mappings (accuracy gates)
   std::map<std::string, double> frame_by_mapping;  // every usable mapping, same blocks as frame_cpu
   double first_q = NAN, last_q = NAN;  // mean ms per frame in the first and last quarter (cpu)
   std::string growth_label;
@@ -231,20 +238,60 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
     json sj = {{"algorithm", st.algorithm}, {"preset", st.preset}, {"mappings", json::object()}, {"tables", json::object()}};
     md += "# " + st.title + "\n\n";
     std::map<std::string, RunFolder> folders;
-    md += "## Runs\n\n| mapping | status | complete runs | frames per run | folder | note |\n|---|---|---:|---:|---|---|\n";
+    md += "## Runs\n\n| mapping | status | complete runs | frames per run | accuracy (last run) | folder | note |\n|---|---|---:|---:|---|---|---|\n";
+    std::map<std::string, AccuracyCheck> checks;
     for (const std::string& mode : st.modes) {
-      RunFolder f = read_run_folder(sdir / mode, mode, out);
-      md += fmt::format("| {} | {} | {}/{} | {} | `{}` | {} |\n", mode, f.status, f.complete_runs.size(), f.runs_requested, f.frames, f.rel, f.reason);
+      AccuracyCheck acc;
+      RunFolder f = read_study_folder(sdir / mode, mode, out, st, &acc);
+      if (acc.checked) checks[mode] = acc;
+      if (acc.checked && !acc.valid) res.invalid.push_back(st.id + "/" + mode + ": " + f.reason);
+      if (f.status == "failed") res.failed.push_back(st.id + "/" + mode + ": " + f.reason);
+      md += fmt::format("| {} | {} | {}/{} | {} | {} | `{}` | {} |\n", mode, f.status == "INVALID" ? "**INVALID**" : f.status, f.complete_runs.size(),
+                        f.runs_requested, f.frames, acc.checked ? acc.text() : (st.accuracy.empty() ? "no gates in the plan" : "—"), f.rel,
+                        f.status == "INVALID" ? "not in any table, figure, model or conclusion" : f.reason);
       for (const auto& r : f.runs)
         if (r.status != "complete")
           md += fmt::format("| | run {} {} | | {}/{} frames | `{}/records.partial.csv` | not averaged |\n", r.run, r.status, r.frames_done,
                             r.frames_planned, f.rel);
       json runs = json::array();
       for (const auto& r : f.runs) runs.push_back({{"run", r.run}, {"status", r.status}, {"frames_done", r.frames_done}});
-      sj["mappings"][mode] = {{"status", f.status}, {"reason", f.reason}, {"complete_runs", f.complete_runs}, {"runs", runs}, {"folder", f.rel}};
+      sj["mappings"][mode] = {{"status", f.status}, {"reason", f.reason}, {"complete_runs", f.complete_runs}, {"runs", runs}, {"folder", f.rel},
+                              {"accuracy", acc.to_json()}};
       folders.emplace(mode, std::move(f));
     }
-    md += "\nOnly complete runs enter the tables; a partial run (interrupted) or a failed mapping is listed here and nowhere averaged in.\n\n";
+    md += "\nOnly complete runs enter the tables; a partial run (interrupted), a failed mapping or one that breaks the study's accuracy "
+          "gates (INVALID) is listed here and nowhere averaged in.";
+    if (!st.accuracy.empty()) {
+      md += " Gates (`" + context.value("plan", std::string("the plan")) + "`): ";
+      bool first = true;
+      for (const AccuracyGate& g : st.accuracy) {
+        if (!g.max && g.max_of.empty()) continue;  // shown only
+        md += (first ? "" : "; ") + g.label + " ≤ " +
+              (g.max ? fmt::format("{:g}", *g.max)
+                     : (g.factor == 1 ? "" : fmt::format("{:g} × ", g.factor)) + g.max_of + (g.slack == 0 ? "" : fmt::format(" + {:g}", g.slack)));
+        first = false;
+      }
+      md += ".";
+    }
+    md += "\n\n";
+    std::vector<std::string> study_notes = accuracy_disagreements(checks, st);
+    // The partitioner's mapping is often one of the fixed ones: then its column is that mapping run
+    // again, not a second result.
+    if (auto pit = folders.find("partitioned"); pit != folders.end() && pit->second.summary.contains("assignment")) {
+      for (const auto& [mode, f] : folders) {
+        if (mode == "partitioned" || !f.summary.contains("assignment")) continue;
+        if (f.summary["assignment"] == pit->second.summary["assignment"]) {
+          study_notes.push_back(fmt::format("The partitioner chose the {} mapping: the \"partitioned\" column is that mapping run again, so the two "
+                                            "columns are one result measured twice and their difference is run-to-run variation.",
+                                            mode));
+          sj["partitioned_equals"] = mode;
+          break;
+        }
+      }
+    }
+    for (const auto& n : study_notes) md += "- " + n + "\n";
+    if (!study_notes.empty()) md += "\n";
+    sj["notes"] = study_notes;
 
     // ---- Table I ----
     md += "## Table I — " + st.title + " workload per functional block (callgrind)\n\n";
@@ -307,6 +354,7 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       if (!first_table) first_table = &ts;
       std::optional<Profile> paper = load_paper(plan, ts);
       BuiltTable bt = build_table(ts, folders, paper ? &*paper : nullptr);
+      bt.notes.insert(bt.notes.end(), study_notes.begin(), study_notes.end());
       TableFiles tf = write_table_files(bt, tables_dir, out);
       md += "## " + ts.id + " — " + ts.title + "\n\n" + table_markdown(bt) + "\nFiles: `" + tf.md + "`, `" + tf.csv + "`, `" + tf.tex + "`, `" + tf.json +
             "` (every cell with the records and runs it came from).\n\n";
@@ -315,7 +363,7 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
 
     // ---- Predicted versus measured ----
     md += "## Predicted (partitioner) versus measured (executor)\n\n";
-    MeasuredProfile mp = measured_profile(sdir, st.modes, out, true);
+    MeasuredProfile mp = measured_profile(sdir, st.modes, out, true, &st);
     const RunFolder* any = nullptr;
     for (const auto& [m, f] : folders)
       if (f.usable() && fs::exists(f.dir / "graph.json")) any = &f;
@@ -630,16 +678,28 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
 
     // ---- facts for the discussion ----
     {
-      auto fc = [&](const char* m) -> double {
+      auto fcell = [&](const char* m) -> Cell {
         auto it = folders.find(m);
-        if (it == folders.end() || !it->second.usable()) return NAN;
+        if (it == folders.end() || !it->second.usable()) return Cell{};
         std::vector<std::string> bl;
         for (const auto& r : rows) bl.insert(bl.end(), r.blocks.begin(), r.blocks.end());
-        Cell c = bl.empty() ? frame_time_cell(it->second) : block_time_cell(it->second, bl);
+        return bl.empty() ? frame_time_cell(it->second) : block_time_cell(it->second, bl);
+      };
+      auto fc = [&](const char* m) -> double {
+        Cell c = fcell(m);
         return c.available ? c.mean : NAN;
       };
       sf.frame_cpu = fc("cpu");
       sf.frame_multi = fc("multicore");
+      sf.runs_cpu = fcell("cpu").per_run;
+      sf.runs_multi = fcell("multicore").per_run;
+      if (!sf.runs_cpu.empty() && !sf.runs_multi.empty()) {
+        const WelchTest w = welch_t_test(sf.runs_multi, sf.runs_cpu);
+        sf.multi_verdict = compare_times(w);
+        sf.multi_p = w.p;
+      }
+      for (const auto& [m, f] : folders)
+        if (f.status == "INVALID") sf.invalid.push_back(m);
       for (const auto& [m, folder] : folders)
         if (double t = fc(m.c_str()); !std::isnan(t)) sf.frame_by_mapping[m] = t;
       sf.multi_acc = acceleration_pct(sf.frame_multi, sf.frame_cpu);
@@ -663,14 +723,24 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
   md += "Generated from the figures above (this machine and this run; re-read it after a full-protocol run).\n\n";
   for (const auto& f : facts) {
     md += "**" + f.title + ".** ";
-    if (!std::isnan(f.multi_acc))
-      md += fmt::format("Multi-core vs single-core CPU: {} → {} ms per frame over the paper's blocks, acceleration {} % — the paper's \"multi-core hardly "
-                        "accelerates\" {}. ",
-                        fmt_ms(f.frame_cpu), fmt_ms(f.frame_multi), pct(f.multi_acc),
-                        f.multi_acc < 0    ? "holds (multi-core is even slower here)"
-                        : f.multi_acc < 10 ? "holds"
-                                           : "does not hold here (the data-parallel blocks do gain from the second core)");
-    else md += "Multi-core vs single-core: not measured. ";
+    if (!f.invalid.empty())
+      md += fmt::format("**INVALID mappings, left out of every conclusion below: {}** (their runs broke the study's accuracy gates; see Runs). ",
+                        fmt::join(f.invalid, ", "));
+    if (!std::isnan(f.multi_acc)) {
+      // The verdict is Welch's t test over the run means (alpha 0.05), not a threshold on the ratio.
+      const std::string test = f.multi_verdict == "too few runs to test" ? "too few runs to test"
+                                                                          : fmt::format("Welch's t test over the run means: p = {:.2g}", f.multi_p);
+      md += fmt::format("Multi-core vs single-core CPU: {} → {} ms per frame over the paper's blocks, acceleration {} % ({}) — the paper's \"multi-core "
+                        "hardly accelerates\" {}. ",
+                        fmt_ms(f.frame_cpu), fmt_ms(f.frame_multi), pct(f.multi_acc), test,
+                        f.multi_verdict == "slower"                      ? "holds (multi-core is significantly slower here)"
+                        : f.multi_verdict == "no significant difference" ? "holds (no significant difference)"
+                        : f.multi_verdict == "faster" && f.multi_acc < 10 ? "holds in size (significantly faster, but by under 10 %)"
+                        : f.multi_verdict == "faster"                     ? "does not hold here (significantly faster: the data-parallel blocks gain from the second core)"
+                                                                          : "cannot be tested with these runs");
+    } else {
+      md += "Multi-core vs single-core: not measured. ";
+    }
     if (!std::isnan(f.first_q) && f.first_q > 0) {
       double ratio = f.last_q / f.first_q;
       md += fmt::format("Cost over the run: {} ms per frame in the first quarter, {} ms in the last ({}×; slope {} ms per 1000 {}) — {}. ", fmt_ms(f.first_q),
@@ -706,6 +776,17 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
         "machine on the datasets named above, with OpenCL on POCL (a CPU device) as the only accelerator, so absolute times are not comparable — "
         "the ratios and trends are what to compare.\n";
 
+  summary["invalid"] = res.invalid;
+  summary["failed"] = res.failed;
+  if (!res.invalid.empty() || !res.failed.empty()) {
+    // The first thing a reader sees: which results are not results.
+    std::string banner = "> **This reproduction did not pass its own checks.**\n";
+    for (const auto& i : res.invalid) banner += "> - INVALID (accuracy): " + i + "\n";
+    for (const auto& f : res.failed) banner += "> - FAILED: " + f + "\n";
+    banner += "> Such mappings appear in no table, figure, model or conclusion.\n\n";
+    const std::size_t at = md.find("\n\n", md.find("# Reproduction"));
+    md.insert(at == std::string::npos ? 0 : at + 2, banner);
+  }
   write_file_atomic(out / "report.md", md);
   write_file_atomic(out / "reproduce.json", dump_pretty(summary));
   res.report = out / "report.md";
@@ -751,7 +832,7 @@ ReproduceResult reproduce_paper(const fs::path& plan_file_in, const fs::path& ou
       const bool draw = model == pp.models.front();  // one Gantt chart per case
       partition::Options po;
       po.model = partition::parse_model(model);
-      po.solver = po.model == partition::Model::Sync && partition::not_applicable("mincut", p, po).empty() ? "mincut" : "exhaustive";
+      po.solver = partition::auto_solver(p, po);
       partition::Summary s = partition::solve(p, po);
       json inputs = {{"graph", pp.graph}, {"profile", pp.profile}, {"platform", pp.platform}};
       json mj = partition::mapping_json(p, s, po, inputs);
@@ -766,7 +847,8 @@ ReproduceResult reproduce_paper(const fs::path& plan_file_in, const fs::path& ou
       }
       std::string paper_pred = "—";
       if (!pp.paper_mapping.empty()) {
-        Mapping m = Mapping::load(plan.resolve(pp.paper_mapping).string());
+        // The one definition (executable block ids), read on the paper's graph.
+        Mapping m = to_paper_graph(Mapping::load(plan.resolve(pp.paper_mapping).string()), g, pp.paper_mapping);
         partition::Summary ps;
         ps.solver = "given";
         ps.assignment = partition::assignment_from(p, m, pp.paper_mapping);

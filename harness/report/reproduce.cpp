@@ -140,12 +140,6 @@ std::string accel_unavailable_reason(const Platform& p) {
          "its accelerator blocks are not in this build)";
 }
 
-std::string pick_solver(const partition::Problem& p, const partition::Options& o) {
-  if (o.model == partition::Model::Sync && partition::not_applicable("mincut", p, o).empty()) return "mincut";
-  if (p.num_blocks() <= o.max_exhaustive_blocks && partition::not_applicable("exhaustive", p, o).empty()) return "exhaustive";
-  return o.model == partition::Model::Sync ? "anneal" : "peft";
-}
-
 }  // namespace
 
 Platform resolve_scenario(const std::string& scenario, const fs::path& calibrated_into, bool reuse, std::string* source) {
@@ -340,7 +334,7 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
         std::optional<Mapping> partitioned;
         std::string partition_brief;
         auto solve_partitioned = [&](const Algorithm& algo) {
-          MeasuredProfile mp = measured_profile(sdir, st.modes, out);
+          MeasuredProfile mp = measured_profile(sdir, st.modes, out, false, &st);
           if (mp.used.empty()) throw std::runtime_error("no complete run of another mapping to take block times from");
           partition::BuildOptions bo;
           bo.profile_where = (sdir / "measured.profile.json").string();
@@ -349,7 +343,7 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
           partition::Options po;
           po.model = partition::parse_model(st.partition_model);
           po.objective = partition::parse_objective(st.partition_objective);
-          po.solver = pick_solver(p, po);
+          po.solver = partition::auto_solver(p, po);
           partition::Summary s = partition::solve(p, po);
           json mj = partition::mapping_json(p, s, po, {{"profile", bo.profile_where}, {"measured_from", mp.used}, {"platform", platform_source}});
           write_file_atomic(sdir / "partitioned.mapping.json", dump_pretty(mj));

@@ -40,6 +40,9 @@ struct ReproduceResult {
   std::filesystem::path out, report;
   json summary;  // "adequa.reproduce/1" (also out/reproduce.json)
   bool interrupted = false;
+  // Mappings whose runs broke their study's accuracy gate ("hoofr/cpu: KITTI t_err % = 49.3 > 1")
+  // and steps that failed: `adequa reproduce` exits 1 naming them, after writing the report.
+  std::vector<std::string> invalid, failed;
 };
 
 // Runs the whole pipeline. Every step's output is complete or absent; after SIGINT/SIGTERM the

@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "harness/util/stats.hpp"
+
 namespace adequa::report {
 
 std::string fmt_ms(double v) {
@@ -17,7 +19,12 @@ std::string fmt_ms(double v) {
 
 json AccelCell::to_json() const {
   if (!available) return {{"available", false}, {"why", why}};
-  return {{"available", true}, {"pct", pct}, {"formula", "(1 - t_of / t_vs) * 100 of the two cells' means"}};
+  return {{"available", true},
+          {"pct", pct},
+          {"formula", "(1 - t_of / t_vs) * 100 of the two cells' means"},
+          {"welch_p", std::isnan(p) ? json(nullptr) : json(p)},
+          {"verdict", verdict},
+          {"test", "Welch's t test over the two cells' run means, two-sided, alpha 0.05"}};
 }
 
 namespace {
@@ -45,6 +52,9 @@ void fill_accels(const TableSpec& spec, const Profile* paper, BuiltRow& r) {
     if (co.available && cv.available) {
       c.available = true;
       c.pct = acceleration_pct(co.mean, cv.mean);
+      const WelchTest w = welch_t_test(co.per_run, cv.per_run);
+      c.p = w.p;
+      c.verdict = compare_times(w);
     } else {
       c.why = !co.available ? co.why : cv.why;
     }
@@ -160,12 +170,18 @@ BuiltTable build(const TableSpec& spec, const std::map<std::string, RunFolder>* 
 
 std::string ours_text(const Cell& c) {
   if (!c.available) return "—";
-  return fmt::format("{} ± {} (n={})", fmt_ms(c.mean), fmt_ms(c.std), c.n_runs);
+  if (std::isnan(c.ci95)) return fmt::format("{} (n={})", fmt_ms(c.mean), c.n_runs);
+  return fmt::format("{} ± {} (n={})", fmt_ms(c.mean), fmt_ms(c.ci95), c.n_runs);
 }
 std::string opt_text(const std::optional<double>& v, const char* suffix = "") {
   return v ? fmt_ms(*v) + suffix : std::string("—");
 }
-std::string pct_text(const AccelCell& a) { return a.available ? fmt::format("{:.2f}", a.pct) : "—"; }
+std::string verdict_short(const AccelCell& a) {
+  if (a.verdict == "no significant difference") return "n.s.";
+  if (a.verdict == "too few runs to test") return "untested";
+  return fmt::format("{}, p={}", a.verdict, a.p < 1e-4 ? std::string("<1e-4") : fmt::format("{:.2g}", a.p));
+}
+std::string pct_text(const AccelCell& a) { return a.available ? fmt::format("{:.2f} ({})", a.pct, verdict_short(a)) : "—"; }
 std::string paper_pct_text(const BuiltRow& r, std::size_t k) {
   if (!r.paper_acc[k]) return "—";
   std::string s = fmt::format("{:.2f}", *r.paper_acc[k]);
@@ -229,8 +245,9 @@ std::string table_markdown(const BuiltTable& t) {
   }
   out += "\n";
   if (t.has_ours) {
-    out += "Ours: mean over complete runs of each run's mean ms per frame ± the std of those run means, n = runs "
-           "(p5–p95 over frames in the CSV); acceleration % = (1 − t_of / t_vs) × 100 of the means.";
+    out += "Ours: mean over complete runs of each run's mean ms per frame ± the half-width of its 95 % confidence interval (Student's t "
+           "over the run means), n = runs (std and p5–p95 over frames in the CSV); acceleration % = (1 − t_of / t_vs) × 100 of the means, "
+           "with Welch's t test of the two columns' run means (two-sided, α = 0.05): faster / slower with its p, n.s. = no significant difference.";
     if (t.has_paper) out += " Paper values: " + s.paper_platform + " (" + s.paper_profile + "); its percentages recomputed from its times, the printed value in brackets (⚠ where they differ by more than the rounding of the print allows).";
     out += "\n";
     for (std::size_t c = 0; c < s.columns.size(); ++c)
@@ -245,7 +262,7 @@ std::string table_markdown(const BuiltTable& t) {
 }
 
 std::string table_csv(const BuiltTable& t) {
-  std::string out = "table,row,group,column,ours_mean_ms,ours_std_ms,ours_p5_ms,ours_p95_ms,n_runs,frames,paper_ms,ours_status,source_records,source_runs\n";
+  std::string out = "table,row,group,column,ours_mean_ms,ours_std_ms,ours_p5_ms,ours_p95_ms,n_runs,frames,paper_ms,ours_status,source_records,source_runs,ours_ci95_ms,welch_p,verdict\n";
   auto q = [](const std::string& s) { return "\"" + s + "\""; };
   for (const auto& r : t.rows) {
     for (std::size_t c = 0; c < t.spec.columns.size(); ++c) {
@@ -258,14 +275,16 @@ std::string table_csv(const BuiltTable& t) {
                          x.available ? fmt::format("{:.6f}", x.p5) : "", x.available ? fmt::format("{:.6f}", x.p95) : "",
                          x.available ? std::to_string(x.n_runs) : "", x.available ? std::to_string(x.frames) : "",
                          r.paper[c] ? fmt::format("{}", *r.paper[c]) : "", q(x.available ? "measured" : x.why),
-                         x.available ? q(x.source["records"].get<std::string>()) : "", q(runs));
+                         x.available ? q(x.source["records"].get<std::string>()) : "", q(runs),
+                         x.available && !std::isnan(x.ci95) ? fmt::format("{:.6f}", x.ci95) : "", "", "");
     }
     for (std::size_t k = 0; k < t.spec.accels.size(); ++k) {
       const auto& a = r.ours_acc[k];
-      out += fmt::format("{},{},{},{},{},,,,,,{},{},,\n", q(t.spec.id), q(r.spec.label), q(r.spec.group),
+      out += fmt::format("{},{},{},{},{},,,,,,{},{},,,,{},{}\n", q(t.spec.id), q(r.spec.label), q(r.spec.group),
                          q(t.spec.accels[k].label + " (" + t.spec.accels[k].of + " vs " + t.spec.accels[k].vs + ")"),
                          a.available ? fmt::format("{:.4f}", a.pct) : "", r.paper_acc[k] ? fmt::format("{:.4f}", *r.paper_acc[k]) : "",
-                         q(a.available ? "percent" : a.why));
+                         q(a.available ? "percent" : a.why), a.available && !std::isnan(a.p) ? fmt::format("{:.6g}", a.p) : "",
+                         q(a.available ? a.verdict : ""));
     }
   }
   return out;

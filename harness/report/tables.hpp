@@ -19,6 +19,10 @@ struct AccelCell {
   bool available = false;
   std::string why;
   double pct = 0;
+  // Welch's t test of the two cells' run means: p, and "faster" / "slower" / "no significant
+  // difference" / "too few runs to test" for t_of against t_vs.
+  double p = 0;
+  std::string verdict;
   json to_json() const;
 };
 

@@ -21,4 +21,12 @@ class Interrupted : public std::runtime_error {
   Interrupted() : std::runtime_error("interrupted") {}
 };
 
+// Thrown when a command did its work but its results fail their own checks (a study's accuracy
+// gate, a step that failed): everything was written and is marked; the CLI prints what() and
+// exits 1 ("failed", not "internal error").
+class ResultFailure : public std::runtime_error {
+ public:
+  explicit ResultFailure(const std::string& what) : std::runtime_error(what) {}
+};
+
 }  // namespace adequa

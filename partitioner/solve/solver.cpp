@@ -49,6 +49,15 @@ std::string not_applicable(const std::string& solver, const Problem& p, const Op
   return "unknown solver \"" + solver + "\" (one of: " + names + ", all)";
 }
 
+std::string auto_solver(const Problem& p, const Options& o) {
+  if (o.model == Model::Sync) {
+    if (not_applicable("mincut", p, o).empty()) return "mincut";
+    if (not_applicable("exhaustive", p, o).empty()) return "exhaustive";
+    return "anneal";
+  }
+  return p.num_blocks() <= kAutoBnbBlocks ? "bnb" : "peft";
+}
+
 double latency_lower_bound(const Problem& p, Model m) {
   int B = p.num_blocks();
   double sum = 0;

@@ -61,6 +61,12 @@ struct Summary {
 std::vector<std::string> solver_names();
 // Empty when `solver` applies to this problem and options; otherwise why not.
 std::string not_applicable(const std::string& solver, const Problem& p, const Options& o);
+// The solver `--solver auto` (and `adequa reproduce`, and the report's predictions) use: the one
+// policy, here only. Sync: mincut where it applies (exact, polynomial), else exhaustive up to
+// max_exhaustive_blocks, else anneal. Async: bnb up to kAutoBnbBlocks (exact, proves 24 blocks on
+// 3 units in a minute; issue 22), else peft (list scheduling, 10 000 blocks in well under 1 s).
+inline constexpr int kAutoBnbBlocks = 24;
+std::string auto_solver(const Problem& p, const Options& o);
 // Throws InputError for an unknown solver, one that does not apply, or a deadline no mapping can
 // meet (proven by a lower bound or by an exact solver).
 Summary solve(const Problem& p, const Options& o);

@@ -670,17 +670,22 @@ void check_mappings(const std::vector<int>& masks) {
 }
 }  // namespace
 
-TEST(HoofrOpenCl, PaperMappingKeepsMapProcessingOnTheCpu) {
+TEST(HoofrOpenCl, AccelModeRunsThePaperMappingFile) {
+  // One definition (issue 17): the accel mode is profiles/paper/hoofr-paper.mapping.json on this
+  // platform. Table VI: Extraction on the multi-core CPU, Mapping, Loop detection and Map
+  // processing on the GPU.
   REQUIRE_OPENCL();
   auto ds = std::shared_ptr<const Dataset>(&rendered(), [](const Dataset*) {});
   HoofrSlam algo(HoofrOptions{}, ds);
   const auto am = algo.accel_mapping(Platform::local_default(true));
   ASSERT_TRUE(am);
+  EXPECT_EQ(am->assignment.at("source"), "cpu0");
+  EXPECT_EQ(am->assignment.at("extract_left"), "pool0");
+  EXPECT_EQ(am->assignment.at("extract_right"), "pool0");
   EXPECT_EQ(am->assignment.at("mapping"), "ocl0");
   EXPECT_EQ(am->assignment.at("loop_detection"), "ocl0");
-  EXPECT_EQ(am->assignment.at("extract_left"), "cpu0");
-  EXPECT_EQ(am->assignment.at("extract_right"), "cpu0");
-  EXPECT_EQ(am->assignment.at("map_processing"), "cpu0");
+  EXPECT_EQ(am->assignment.at("map_processing"), "ocl0");
+  EXPECT_EQ(am->assignment.at("sink"), "cpu0");
 }
 
 TEST(HoofrOpenCl, EveryMappingOfTheFiveBlocksGivesTheSameTrajectoryAndDeclaredTransfers) {

@@ -488,9 +488,15 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
   fs::path out = tmp_root() / "quick";
   Result r = run_adequa("reproduce --quick --runs 2 --frames 6 --warmup 1 --quiet --scenario " + cpu_platform() + " --plan " + tiny_plan(true).string() +
                         " --out " + out.string());
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  // The plan's second study cannot run (no dataset): the report is written, and the command
+  // fails naming the step (a reproduction with a failed step is not a result; issues 17, 23).
+  ASSERT_EQ(r.code, 1) << r.err << r.out;
+  EXPECT_NE(r.err.find("FAILED hoofr/cpu"), std::string::npos) << r.err;
   EXPECT_NE(r.out.find("report: "), std::string::npos);
   std::string md = adequa::read_text_file(out / "report.md");
+  EXPECT_NE(md.find("> - FAILED: hoofr/cpu"), std::string::npos);
+  // RatSLAM's accuracy beside its timings, checked by the plan's gate.
+  EXPECT_NE(md.find("map error m "), std::string::npos);
   for (const char* h : {"## Table I", "## Table IV", "## Table V", "## Predicted (partitioner) versus measured", "## Fig. 7", "## Growth",
                         "## CPU load", "## Power", "# Discussion"})
     EXPECT_NE(md.find(h), std::string::npos) << h;
@@ -562,6 +568,42 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
   for (const auto& pn : panels) EXPECT_NE(pn["mode"], "multicore");
   // The log of this one invocation stays in the report.
   EXPECT_NE(md3.find("Total wall time of the 1 invocation(s)"), std::string::npos);
+}
+
+// A timing without its accuracy is not a result (issue 17). A corrupted dataset makes RatSLAM
+// diverge for real: every image replaced by the first one, so the view matches template 0 on
+// every frame and false loop closures pull the experience map away from the ground truth
+// (measured: map error 12.8 m against 0.25 m of dead reckoning on this 120-frame world, where
+// the intact dataset gives 0.25 m against 0.25 m). The reproduction marks the mapping INVALID,
+// keeps it out of the tables and exits 1 naming it.
+TEST(ReportCommand, ADivergingRunIsInvalidAndTheReproductionFails) {
+  const fs::path data = tmp_root() / "pano-corrupt", out = tmp_root() / "invalid";
+  fs::remove_all(data);
+  fs::remove_all(out);
+  Result g = run_adequa("dataset synth --kind panoramic --frames 120 --laps 1 --seed 4 --out " + data.string());
+  ASSERT_EQ(g.code, 0) << g.err;
+  for (const auto& e : fs::directory_iterator(data / "images"))
+    if (e.path().filename() != "000000.png") fs::copy_file(data / "images" / "000000.png", e.path(), fs::copy_options::overwrite_existing);
+  Result r = run_adequa("reproduce --runs 1 --frames 110 --warmup 0 --quiet --no-profile --only ratslam --scenario " + cpu_platform() + " --plan " +
+                        tiny_plan(false).string() + " --dataset ratslam=" + data.string() + " --out " + out.string());
+  ASSERT_EQ(r.code, 1) << r.err << r.out;
+  EXPECT_NE(r.err.find("INVALID ratslam/cpu: accuracy gate broken: map error m = "), std::string::npos) << r.err;
+  const std::string md = adequa::read_text_file(out / "report.md");
+  EXPECT_NE(md.find("> - INVALID (accuracy): ratslam/cpu"), std::string::npos) << md;
+  EXPECT_NE(md.find("| cpu | **INVALID** |"), std::string::npos);
+  json t4 = adequa::load_json_file(out / "tables" / "table-iv.json");
+  int cells = 0;
+  for (const auto& row : t4["rows"])
+    for (const auto& c : row["cells"]) {
+      EXPECT_FALSE(c.value("available", false)) << c.dump();  // every mapping ran the same corrupted data
+      ++cells;
+    }
+  EXPECT_GT(cells, 0);
+  json rep = adequa::load_json_file(out / "reproduce.json");
+  EXPECT_FALSE(rep["invalid"].empty());
+  const json& acc = rep["studies"]["ratslam"]["mappings"]["cpu"]["accuracy"];
+  EXPECT_GT(acc["metrics"]["map error m"].get<double>(), 5.0);
+  EXPECT_LT(acc["metrics"]["odometry error m"].get<double>(), 1.0);
 }
 
 TEST(ReportCommand, InterruptKeepsCompleteRunsAndResumeFinishes) {

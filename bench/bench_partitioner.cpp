@@ -1,6 +1,7 @@
 // Partitioner speed targets (issue 7): mincut on 10 000 blocks < 100 ms; heft/peft on 10 000
 // blocks < 200 ms; exhaustive on 20 blocks < 2 s; milp/bnb prove optimality on 12-block async
-// problems (2 cores + 1 GPU) < 10 s; every solver on the paper's RatSLAM and HOOFR graphs < 1 s.
+// problems (2 cores + 1 GPU) < 10 s; every solver on the paper's RatSLAM and HOOFR graphs < 1 s;
+// issue 22: bnb and milp on 24-block async problems on 3 units within 60 s.
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
@@ -117,6 +118,17 @@ void BM_Exact12Async(benchmark::State& st, const char* solver) {
 }
 BENCHMARK_CAPTURE(BM_Exact12Async, bnb, "bnb")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Exact12Async, milp, "milp")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// Issue 22's scale target: exact async optima proven for 24 blocks on 3 units (2 cpu + 1 gpu)
+// within the 60 s limit; "optimal" says whether the proof came (1) or the limit (0).
+void BM_Exact24Async(benchmark::State& st, const char* solver) {
+  Problem p = layered(24, 2, unsigned(st.range(0)), 4);
+  Summary s;
+  for (auto _ : st) s = solve(p, opts(solver, Model::Async));
+  report(st, s);
+}
+BENCHMARK_CAPTURE(BM_Exact24Async, bnb, "bnb")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_Exact24Async, milp, "milp")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_PaperGraphs(benchmark::State& st) {
   namespace fs = std::filesystem;

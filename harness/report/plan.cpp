@@ -111,8 +111,9 @@ Study parse_study(const JsonView& v) {
 }
 
 TableSpec parse_table(const JsonView& v, const Plan& plan) {
-  v.allow_only({"id", "title", "study", "paper_profile", "paper_platform", "note", "columns", "accelerations", "rows"});
+  v.allow_only({"id", "title", "study", "paper_profile", "paper_platform", "note", "columns", "accelerations", "rows", "measured_here"});
   TableSpec t;
+  t.measured_here = v.bool_or("measured_here", true);
   t.id = v.at("id").get_string();
   t.title = v.string_or("title", "");
   t.study = v.at("study").get_string();

@@ -83,6 +83,10 @@ struct TableRowSpec {
 };
 struct TableSpec {
   std::string id, title, study, paper_profile, paper_platform, note;
+  // false for a table of another platform (the paper's Jetson TX1): this machine's cells are not
+  // put beside its values; the partitioner's predictions for that platform are in the report's
+  // "the partitioner on the paper's platforms" section.
+  bool measured_here = true;
   std::vector<TableColumn> columns;
   std::vector<AccelColumn> accels;
   std::vector<TableRowSpec> rows;

@@ -353,8 +353,19 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       if (ts.study != st.id) continue;
       if (!first_table) first_table = &ts;
       std::optional<Profile> paper = load_paper(plan, ts);
-      BuiltTable bt = build_table(ts, folders, paper ? &*paper : nullptr);
-      bt.notes.insert(bt.notes.end(), study_notes.begin(), study_notes.end());
+      BuiltTable bt;
+      if (ts.measured_here) {
+        bt = build_table(ts, folders, paper ? &*paper : nullptr);
+        bt.notes.insert(bt.notes.end(), study_notes.begin(), study_notes.end());
+      } else if (paper) {
+        // Another platform's table: its published values only, never this machine's cells beside them.
+        bt = build_paper_table(ts, *paper);
+        bt.notes.push_back("Measured on " + ts.paper_platform + ", not here: this machine's cells are in the tables measured on " + platform.name +
+                           "; the partitioner's predictions for this platform, from its published profile, are in `reproduce --paper` "
+                           "(\"The partitioner's decisions on the paper's platforms\").");
+      } else {
+        continue;
+      }
       TableFiles tf = write_table_files(bt, tables_dir, out);
       md += "## " + ts.id + " — " + ts.title + "\n\n" + table_markdown(bt) + "\nFiles: `" + tf.md + "`, `" + tf.csv + "`, `" + tf.tex + "`, `" + tf.json +
             "` (every cell with the records and runs it came from).\n\n";
@@ -432,29 +443,34 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       for (const auto& b : g.blocks)
         if (!b.io) rows.push_back({b.id, b.group, "", {b.id}});
     }
-    md += "## Fig. 7 — acceleration per block and time per frame, per mapping\n\n";
+    md += "## Fig. 7 — speed-up per block and time per frame, per mapping\n\n";
     auto cpu_it = folders.find("cpu");
     if (cpu_it == folders.end() || !cpu_it->second.usable()) {
       md += "Not available: no complete single-core CPU run to compare against.\n\n";
     } else {
-      json fig = {{"title", st.title + ": acceleration vs single-core CPU, and time per frame"}, {"rows", json::array()}, {"series", json::array()}, {"frames", json::array()}};
+      json fig = {{"title", st.title + ": speed-up against single-core CPU, and time per frame"}, {"rows", json::array()}, {"series", json::array()}, {"frames", json::array()}};
       for (const auto& r : rows) fig["rows"].push_back(r.label);
       std::vector<std::string> all_blocks;
       for (const auto& r : rows) all_blocks.insert(all_blocks.end(), r.blocks.begin(), r.blocks.end());
-      for (const auto& [mode, f] : folders) {
-        if (!f.usable()) continue;
+      // Mappings in the plan's order (the tables' columns), not alphabetically.
+      for (const std::string& mode : st.modes) {
+        auto fit = folders.find(mode);
+        if (fit == folders.end() || !fit->second.usable()) continue;
+        const RunFolder& f = fit->second;
         Cell tot = block_time_cell(f, all_blocks);
-        fig["frames"].push_back({{"label", mode}, {"ms", tot.mean}, {"std", tot.std}, {"source", tot.source}});
+        fig["frames"].push_back({{"label", mode}, {"ms", tot.mean}, {"std", tot.std}, {"ci95", std::isnan(tot.ci95) ? json(nullptr) : json(tot.ci95)},
+                                 {"source", tot.source}});
         if (mode == "cpu") continue;
-        json vals = json::array(), sources = json::array();
+        json vals = json::array(), ratios = json::array(), sources = json::array();
         for (const auto& r : rows) {
           Cell a = block_time_cell(f, r.blocks), b = block_time_cell(cpu_it->second, r.blocks);
-          bool ok = a.available && b.available;
+          bool ok = a.available && b.available && a.mean > 0;
           vals.push_back(ok ? json(acceleration_pct(a.mean, b.mean)) : json(nullptr));
+          ratios.push_back(ok ? json(b.mean / a.mean) : json(nullptr));
           // Each bar names the records of both times it divides (traceable like the tables' cells).
           sources.push_back(ok ? json{{"of", a.source}, {"of_ms", a.mean}, {"vs", b.source}, {"vs_ms", b.mean}} : json(nullptr));
         }
-        fig["series"].push_back({{"label", mode + " vs cpu (ours)"}, {"values", vals}, {"sources", sources}});
+        fig["series"].push_back({{"label", mode + " vs cpu (ours)"}, {"values", vals}, {"speedup", ratios}, {"sources", sources}});
       }
       for (const TableSpec& ts : plan.tables) {
         if (ts.study != st.id) continue;
@@ -462,9 +478,16 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
         if (!paper) continue;
         BuiltTable bt = build_paper_table(ts, *paper);
         for (std::size_t k = 0; k < ts.accels.size(); ++k) {
-          json vals = json::array();
-          for (std::size_t i = 0; i < rows.size() && i < bt.rows.size(); ++i) vals.push_back(bt.rows[i].paper_acc[k] ? json(*bt.rows[i].paper_acc[k]) : json(nullptr));
-          fig["series"].push_back({{"label", "paper " + ts.id + ": " + ts.accels[k].of + " vs " + ts.accels[k].vs}, {"values", vals}, {"paper", true}});
+          json vals = json::array(), ratios = json::array();
+          for (std::size_t i = 0; i < rows.size() && i < bt.rows.size(); ++i) {
+            const auto& pa = bt.rows[i].paper_acc[k];
+            vals.push_back(pa ? json(*pa) : json(nullptr));
+            ratios.push_back(pa && *pa < 100 ? json(100.0 / (100.0 - *pa)) : json(nullptr));  // (1 - t/t_base) x 100 -> t_base / t
+          }
+          fig["series"].push_back({{"label", "paper " + ts.id + ": " + ts.accels[k].of + " vs " + ts.accels[k].vs},
+                                   {"values", vals},
+                                   {"speedup", ratios},
+                                   {"paper", true}});
         }
         if (!bt.rows.empty() && bt.rows.back().is_total)
           for (std::size_t c = 0; c < ts.columns.size(); ++c)
@@ -474,8 +497,10 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       write_file_atomic(fig_dir / ("fig7-" + slug(st.id) + ".json"), dump_pretty(fig));
       bool ok = run_plot("fig7", fig, png);
       md += ok ? "![Fig. 7](figures/fig7-" + slug(st.id) + ".png)\n\n" : "The plot could not be drawn (python3/matplotlib missing); data: `figures/fig7-" + slug(st.id) + ".json`.\n\n";
-      md += "Our bars: acceleration % of each mapping against our single-core CPU run; the paper's bars (hatched) are its CPU-GPU "
-            "against its multi-core CPU (the paper's Fig. 7 compares the same two of its columns). Data: `figures/fig7-" + slug(st.id) + ".json` "
+      md += "Left: speed-up t_cpu / t of each mapping against our single-core CPU run, per row, on a log axis (1× drawn; below it the "
+            "mapping is slower); the paper's markers are its CPU-GPU against its multi-core CPU (the paper's Fig. 7 compares the same two of its "
+            "columns). Right: time per frame of each mapping in the tables' order, log axis, with the 95 % confidence interval over run means; "
+            "the paper's values as markers. Data: `figures/fig7-" + slug(st.id) + ".json` "
             "(each of our bars with the records, runs and blocks of both times it comes from; the paper's from `profiles/paper/`).\n\n";
     }
 

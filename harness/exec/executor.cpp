@@ -185,10 +185,32 @@ struct Executor::Impl {
   }
 };
 
+void require_executable(const Mapping& mapping, const std::string& where) {
+  for (const auto& [blk, parts] : mapping.split) {
+    std::vector<std::pair<std::string, double>> used;
+    for (const auto& [unit, f] : parts)
+      if (f > 1e-9) used.emplace_back(unit, f);
+    auto a = mapping.assignment.find(blk);
+    const std::string assigned = a == mapping.assignment.end() ? std::string() : a->second;
+    if (used.size() > 1) {
+      std::string parts_text;
+      for (std::size_t i = 0; i < used.size(); ++i)
+        parts_text += fmt::format("{}{} {:.4g} %", i == 0 ? "" : i + 1 == used.size() ? " and " : ", ", used[i].first, 100 * used[i].second);
+      throw InputError(where + ": split." + blk, "a split of block " + blk + " between " + parts_text,
+                       "every block wholly on one unit: the executor cannot divide a block's work between units "
+                       "(`adequa partition --no-split` gives such a mapping)");
+    }
+    if (used.size() == 1 && used[0].first != assigned)
+      throw InputError(where + ": split." + blk, "all of block " + blk + " given to " + used[0].first + " while assignment." + blk + " is " + assigned,
+                       "a split that agrees with the assignment");
+  }
+}
+
 Executor::Executor(const Graph& graph, const Platform& platform, const Mapping& mapping, BlockFactory factory)
     : graph_(graph), platform_(platform), mapping_(mapping), factory_(std::move(factory)) {
   graph_.validate(graph_.name.empty() ? "graph" : graph_.name);
   mapping_.validate(graph_, platform_);
+  require_executable(mapping_, "mapping");
   std::set<std::string> used;
   for (const auto& [blk, unit] : mapping_.assignment) used.insert(unit);
   units_ = UnitRegistry::instance().make_units(platform_, &used);

@@ -37,6 +37,11 @@ struct ExecOutcome {
   bool interrupted = false;
 };
 
+// The executor runs every block wholly on one unit: it cannot divide a block's work between units.
+// A mapping whose "split" gives a block to more than one unit (or to a unit other than its
+// assignment) is refused with an InputError naming `where`, the block and the split.
+void require_executable(const Mapping& mapping, const std::string& where);
+
 class Executor {
  public:
   using BlockFactory = std::function<std::unique_ptr<BlockImpl>(const BlockSpec&, Unit&)>;

@@ -11,7 +11,7 @@ namespace adequa {
 
 // ---- CSV --------------------------------------------------------------------------------
 
-CsvRecorder::CsvRecorder(std::filesystem::path dir) : dir_(std::move(dir)) {}
+CsvRecorder::CsvRecorder(std::filesystem::path dir, bool write_complete) : dir_(std::move(dir)), write_complete_(write_complete) {}
 
 const char* CsvRecorder::header() { return "run,frame,block,unit,start_ns,end_ns,bytes,device_ns\n"; }
 
@@ -38,7 +38,8 @@ void CsvRecorder::on_run_end(const RunInfo& info) {
   std::lock_guard lk(mu_);
   if (info.complete) {
     complete_ += current_;
-    write_file_atomic(dir_ / "records.csv", std::string(header()) + complete_);
+    last_ = current_;
+    if (write_complete_) write_file_atomic(dir_ / "records.csv", std::string(header()) + complete_);
   } else {
     write_file_atomic(dir_ / "records.partial.csv",
                       fmt::format("# partial: run {} interrupted after {} of {} frames; not in records.csv\n", info.run,
@@ -218,6 +219,11 @@ json StatsRecorder::profile_json() const {
 
 // ---- Chrome trace ----------------------------------------------------------------------------
 
+void TraceRecorder::on_run_begin(int) {
+  std::lock_guard lk(mu_);
+  run_start_ = events_.size();
+}
+
 int TraceRecorder::track(const std::string& name) {
   auto it = tracks_.find(name);
   if (it != tracks_.end()) return it->second;
@@ -272,6 +278,22 @@ void TraceRecorder::load_previous(const std::filesystem::path& file) {
 }
 
 void TraceRecorder::write(const std::filesystem::path& file) const {
+  std::string out;
+  {
+    std::lock_guard lk(mu_);
+    out = render(0);
+  }
+  write_file_atomic(file, out);
+}
+
+std::string TraceRecorder::run_trace() const {
+  std::lock_guard lk(mu_);
+  return render(run_start_);
+}
+
+std::string TraceRecorder::render(std::size_t from) const {
+  std::string_view events = std::string_view(events_).substr(std::min(from, events_.size()));
+  if (events.rfind(",\n", 0) == 0) events.remove_prefix(2);
   std::string out = "{\"displayTimeUnit\":\"ms\",\"traceEvents\":[\n";
   out += "{\"name\":\"process_name\",\"ph\":\"M\",\"pid\":1,\"tid\":0,\"args\":{\"name\":\"adequa\"}}";
   for (std::size_t i = 0; i < track_names_.size(); ++i) {
@@ -279,9 +301,12 @@ void TraceRecorder::write(const std::filesystem::path& file) const {
                        json(track_names_[i]).dump());
     out += fmt::format(",\n{{\"name\":\"thread_sort_index\",\"ph\":\"M\",\"pid\":1,\"tid\":{},\"args\":{{\"sort_index\":{}}}}}", i + 1, i + 1);
   }
-  if (!events_.empty()) out += ",\n" + events_;
+  if (!events.empty()) {
+    out += ",\n";
+    out += events;
+  }
   out += "\n]}\n";
-  write_file_atomic(file, out);
+  return out;
 }
 
 }  // namespace adequa

@@ -18,10 +18,11 @@ namespace adequa {
 // records.csv columns: run,frame,block,unit,start_ns,end_ns,bytes,device_ns. Transfers are rows
 // whose block is "xfer:<from>-><to>:<block>.<port>" and unit "<from>-><to>", with bytes set.
 // The file is rewritten atomically after every complete run, so an interruption keeps every
-// completed run's rows.
+// completed run's rows — unless `write_complete` is false: run_session commits each run itself
+// (runs/run-NNNN/) and derives records.csv from the committed runs.
 class CsvRecorder final : public Observer {
  public:
-  explicit CsvRecorder(std::filesystem::path dir);
+  explicit CsvRecorder(std::filesystem::path dir, bool write_complete = true);
   void on_run_begin(int run) override;
   void on_run_end(const RunInfo& info) override;
   void on_block_end(const BlockEvent& e) override;
@@ -29,11 +30,15 @@ class CsvRecorder final : public Observer {
   static const char* header();
   // --resume: the rows of the runs completed before (records.csv without its header).
   void set_previous_rows(std::string rows) { complete_ = std::move(rows); }
+  // The rows (no header) of the last complete run, and of every complete run.
+  const std::string& last_run_rows() const { return last_; }
+  const std::string& complete_rows() const { return complete_; }
 
  private:
   std::filesystem::path dir_;
+  bool write_complete_;
   std::mutex mu_;
-  std::string complete_, current_;
+  std::string complete_, current_, last_;
 };
 
 class StatsRecorder final : public Observer {
@@ -88,16 +93,21 @@ class StatsRecorder final : public Observer {
 class TraceRecorder final : public Observer {
  public:
   explicit TraceRecorder(std::size_t max_events = 2'000'000) : max_events_(max_events) {}
+  void on_run_begin(int run) override;
   void on_block_end(const BlockEvent& e) override;
   void on_transfer_end(const TransferEvent& e) override;
   void write(const std::filesystem::path& file) const;
+  // The events of the current (or last) run alone, as a trace file of their own (its tracks named).
+  std::string run_trace() const;
   std::size_t dropped() const { return dropped_; }
   // --resume: keeps the events of an earlier trace.json.
   void load_previous(const std::filesystem::path& file);
 
  private:
   int track(const std::string& name);
-  std::mutex mu_;
+  std::string render(std::size_t from) const;
+  std::size_t run_start_ = 0;
+  mutable std::mutex mu_;
   std::map<std::string, int> tracks_;
   std::vector<std::string> track_names_;
   std::string events_;

@@ -7,9 +7,23 @@
 #include "harness/data/info.hpp"
 #include "harness/data/synth/generate.hpp"
 #include "harness/util/error.hpp"
+#include "harness/util/outdir.hpp"
 
 namespace adequa::cli {
 namespace {
+
+// --force replaces a dataset, never any other folder (issue 23): the folder must hold a rendered
+// dataset's meta.json or open as a dataset.
+bool is_dataset_folder(const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(dir / "meta.json", ec)) return true;
+  try {
+    open_dataset(dir.string());
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
 
 void register_dataset(CLI::App& app) {
   CLI::App* ds = subcommand(app, "dataset", "Datasets: render synthetic worlds, inspect folders");
@@ -57,7 +71,12 @@ void register_dataset(CLI::App& app) {
       o.sensor_noise = a->sensor_noise;
       o.force = a->force;
       o.progress = !a->quiet;
-      json meta = synthworld::generate_dataset(o, a->out);
+      const std::filesystem::path out = check_output_folder(a->out);
+      std::error_code ec;
+      if (a->force && std::filesystem::is_directory(out, ec) && !std::filesystem::is_empty(out, ec) && !is_dataset_folder(out))
+        throw InputError("--out " + a->out, "a non-empty folder that is not a dataset (no meta.json, and it does not open as one)",
+                         "a dataset folder for --force to replace, or a new or empty folder");
+      json meta = synthworld::generate_dataset(o, out);
       if (a->json) {
         print_json(meta);
       } else {

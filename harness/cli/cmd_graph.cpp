@@ -10,6 +10,7 @@
 #include "harness/model/mapping.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
+#include "harness/util/outdir.hpp"
 
 namespace adequa::cli {
 namespace {
@@ -44,11 +45,12 @@ void register_graph(CLI::App& app) {
     c->add_option("--max-edge-bytes", o->max_edge_bytes, "Largest edge, bytes per frame");
     c->add_option("--out", *out, "Write to FILE instead of standard output");
     c->callback([o, out] {
+      const std::string dst = out->empty() ? std::string() : check_output_file(*out).string();
       Graph g = synth::make_synthetic_graph(*o);
-      if (out->empty())
+      if (dst.empty())
         std::cout << dump_pretty(g.to_json());
       else
-        g.save(*out);
+        g.save(dst);
     });
   }
   {
@@ -76,6 +78,7 @@ void register_graph(CLI::App& app) {
     c->add_option("--platform", *platform, "Platform file: label edges that cross memory spaces (default: this machine)");
     c->add_option("--out", *out, "Write to FILE instead of standard output");
     c->callback([=] {
+      const std::string dst = out->empty() ? std::string() : check_output_file(*out).string();
       Graph g = Graph::load(*file);
       DotOptions d;
       if (!mapping->empty()) {
@@ -87,10 +90,10 @@ void register_graph(CLI::App& app) {
         for (const auto& u : p.units) d.unit_memory[u.id] = u.memory;
       }
       std::string dot = to_dot(g, d);
-      if (out->empty())
+      if (dst.empty())
         std::cout << dot;
       else
-        write_file_atomic(*out, dot);
+        write_file_atomic(dst, dot);
     });
   }
   {

@@ -9,6 +9,7 @@
 #include "harness/cli/command.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
+#include "harness/util/outdir.hpp"
 #include "harness/util/hash.hpp"
 #include "harness/util/plot.hpp"
 #include "harness/util/signal.hpp"
@@ -241,7 +242,12 @@ void register_partition(CLI::App& app) {
   c->add_flag("--no-estimate", args->no_estimate, "do not estimate times from callgrind events");
   c->add_flag("--json", args->json_out, "print the mapping as JSON");
   c->add_flag("--verbose", args->verbose, "print the full report (per-block table)");
-  c->callback([args] { run_partition(*args); });
+  c->callback([args] {
+    // Output files: absent or regular files (a symlink is resolved), never a device (issue 23).
+    if (!args->out.empty()) args->out = check_output_file(args->out).string();
+    if (!args->trace.empty()) args->trace = check_output_file(args->trace, "--trace").string();
+    run_partition(*args);
+  });
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "harness/cli/common.hpp"
+#include "harness/util/outdir.hpp"
 #include "harness/report/callgrind_profile.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
@@ -26,7 +27,9 @@ namespace {
 namespace fs = std::filesystem;
 namespace cg = adequa::callgrind;
 
-void write_outputs(const Profile& p, const fs::path& dir, const std::string& title) { report::write_table1_outputs(p, dir, title); }
+void write_outputs(const Profile& p, const fs::path& dir, const std::string& title) {
+  FolderLock::with_lock(dir, [&](const fs::path& d) { report::write_table1_outputs(p, d, title); });
+}
 
 void print_table(const Profile& p, const std::string& where, const std::string& title) {
   std::string s = cg::table1_markdown(cg::table1(p, where), title);
@@ -60,7 +63,15 @@ void run_profile(const RunProfileArgs& a) {
   q.resume = a.resume;
   report::ProfileResult r;
   try {
-    r = report::profile_under_callgrind(q);
+    if (q.out.empty()) {
+      r = report::profile_under_callgrind(q);
+    } else {
+      // One writer per output folder (issue 23); a bad input leaves no folder behind.
+      FolderLock::with_lock(q.out, [&](const fs::path& dir) {
+        q.out = dir;
+        r = report::profile_under_callgrind(q);
+      });
+    }
   } catch (const Interrupted&) {
     std::fprintf(stderr, "adequa profile: interrupted; the partial callgrind output is %s/callgrind.out.partial (status.json: partial), no profile written\n",
                  a.out.c_str());

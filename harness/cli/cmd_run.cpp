@@ -20,7 +20,7 @@ struct RunArgs {
   std::string mapping, mode, platform, out, model = "sync";
   int runs = 1, depth = 2;
   std::int64_t frames = 100, warmup = 0;
-  bool json = false, no_trace = false, callgrind = false, quiet = false, resume = false;
+  bool json = false, no_trace = false, callgrind = false, quiet = false, resume = false, force_resume = false, force = false;
 };
 
 void print_brief(const json& s) {
@@ -59,7 +59,11 @@ void register_run(CLI::App& app) {
   c->add_flag("--json", a->json, "Print summary.json on standard output");
   c->add_flag("--no-trace", a->no_trace, "Do not write trace.json");
   c->add_flag("--quiet", a->quiet, "No progress bar");
-  c->add_flag("--resume", a->resume, "Continue an interrupted run in --out: keep its complete runs, run the rest");
+  c->add_flag("--resume", a->resume,
+              "Continue an interrupted run in --out: keep its committed runs, run the rest (refused when an input differs)");
+  c->add_flag("--force-resume", a->force_resume,
+              "--resume even when inputs differ from the kept runs' (the summary lists them under forced_resume)");
+  c->add_flag("--force", a->force, "Write into a non-empty --out folder that holds no Adequa results");
   c->add_flag("--callgrind", a->callgrind, "Switch callgrind collection on inside blocks only (used by `adequa profile`)")->group("");
   c->callback([a] {
     if (a->mapping.empty() == a->mode.empty())
@@ -69,6 +73,7 @@ void register_run(CLI::App& app) {
     Platform platform = load_platform(a->platform);
     Mapping mapping = a->mapping.empty() ? mapping_for_mode(a->mode, *algo, platform) : Mapping::load(a->mapping);
     mapping.validate(algo->graph(), platform, a->mapping.empty() ? "--mode " + a->mode : a->mapping);
+    require_executable(mapping, a->mapping.empty() ? "--mode " + a->mode : a->mapping);
     SessionOptions so;
     so.exec.model = a->model;
     so.exec.runs = a->runs;
@@ -81,8 +86,12 @@ void register_run(CLI::App& app) {
     so.name = a->algo.name();
     so.mode = a->mapping.empty() ? a->mode : a->mapping;
     so.trace = !a->no_trace;
-    so.resume = a->resume;
+    so.resume = a->resume || a->force_resume;
+    so.force_resume = a->force_resume;
+    so.force = a->force;
     so.inputs = a->algo.provenance();
+    if (!a->algo.compat.empty()) so.options["compat"] = a->algo.compat;
+    if (!a->algo.extractor.empty()) so.options["extractor"] = a->algo.extractor;
     if (!a->platform.empty()) so.inputs["platform"] = a->platform;
     if (!a->mapping.empty()) so.inputs["mapping"] = a->mapping;
     std::string stem = std::filesystem::path(a->algo.name()).stem().string();

@@ -24,6 +24,7 @@
 #include "harness/units/calibrate.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
+#include "harness/util/outdir.hpp"
 #include "harness/util/plot.hpp"
 #include "harness/util/signal.hpp"
 #ifdef ADEQUA_HAVE_OPENCL
@@ -87,15 +88,10 @@ std::optional<std::pair<double, double>> rapl_read() {
   return std::make_pair(e, range);
 }
 
-// Runs before `first_run` were completed by an earlier invocation (--resume).
-json run_mode_session(const Study& st, const std::string& mode, const Mapping& mapping, Algorithm& algo, const Platform& platform,
-                      const fs::path& dir, const ExecOptions& eo, bool resume, const json& inputs, RunEta& eta, int first_run) {
-  CpuLoadSampler sampler(dir / "cpu_load");
-  // Per-core load from /proc/stat beside the records (Figs. 8–9); its thread only reads counters.
-  PerCoreLoadSampler cores(dir, resume);
-  // The pipeline draws its own progress line (step, run k/n, time left overall) instead of the
-  // executor's bar.
-  SessionProgress progress(eta, eta.find(st.id, mode), first_run, eo.runs, eo.warmup + eo.frames, eo.progress);
+// The session options of one mapping step (its fingerprint, session_fingerprint, is what
+// --resume compares).
+SessionOptions step_session_options(const Study& st, const std::string& mode, const fs::path& dir, const ExecOptions& eo, bool resume,
+                                    const json& inputs) {
   SessionOptions so;
   so.exec = eo;
   so.exec.progress = false;
@@ -105,7 +101,28 @@ json run_mode_session(const Study& st, const std::string& mode, const Mapping& m
   so.trace = true;
   so.resume = resume;
   so.inputs = inputs;
+  so.options = st.options;
   so.out = dir;
+  return so;
+}
+
+// The protocol as run_session runs it (frames clamped to what the dataset holds).
+ExecOptions as_run(ExecOptions eo, const Algorithm& algo) {
+  std::int64_t avail = algo.frames_available();
+  if (avail >= 0 && eo.frames + eo.warmup > avail && avail > eo.warmup) eo.frames = avail - eo.warmup;
+  return eo;
+}
+
+// Runs before `first_run` were completed by an earlier invocation (--resume).
+json run_mode_session(const Study& st, const std::string& mode, const Mapping& mapping, Algorithm& algo, const Platform& platform,
+                      const fs::path& dir, const ExecOptions& eo, bool resume, const json& inputs, RunEta& eta, int first_run) {
+  CpuLoadSampler sampler(dir / "cpu_load");
+  // Per-core load from /proc/stat beside the records (Figs. 8–9); its thread only reads counters.
+  PerCoreLoadSampler cores(dir, resume);
+  // The pipeline draws its own progress line (step, run k/n, time left overall) instead of the
+  // executor's bar.
+  SessionProgress progress(eta, eta.find(st.id, mode), first_run, eo.runs, eo.warmup + eo.frames, eo.progress);
+  SessionOptions so = step_session_options(st, mode, dir, eo, resume, inputs);
   so.extra.push_back(&sampler);
   so.extra.push_back(&cores);
   so.extra.push_back(&progress);
@@ -187,8 +204,9 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
   }
   std::string scen_stem = o.scenario == "local" ? "local" : fs::path(o.scenario).stem().string();
   fs::path out = o.out.empty() ? fs::path("results") / scen_stem : o.out;
-  ensure_writable_dir(out);
-  out = fs::absolute(out).lexically_normal();
+  // One writer per results folder, for the whole pipeline (each mapping's folder is locked by its session too).
+  FolderLock out_lock(out);
+  out = fs::absolute(out_lock.dir()).lexically_normal();
 
   const Protocol& pr = plan.protocol;
   ExecOptions eo;
@@ -297,6 +315,7 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
       ao.extra = st.options;
       json inputs = {{"algorithm", st.algorithm}, {"dataset", dataset}, {"plan", plan_file.string()}, {"scenario", o.scenario}};
       if (!st.preset.empty()) inputs["preset"] = st.preset;
+      inputs["platform"] = platform_source;
 
       // 2. Callgrind profile (Table I).
       if (st.profile && o.profile) {
@@ -344,6 +363,9 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
           if (mp.used.empty()) throw std::runtime_error("no complete run of another mapping to take block times from");
           partition::BuildOptions bo;
           bo.profile_where = (sdir / "measured.profile.json").string();
+          // The executor runs each block wholly on one unit (require_executable): a split mapping
+          // could not be measured as predicted, so the partitioner is asked for unsplit ones.
+          bo.split = false;
           mp.profile.save(bo.profile_where);
           partition::Problem p = partition::build_problem(algo.graph(), mp.profile, platform, bo);
           partition::Options po;
@@ -356,12 +378,64 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
           partitioned = Mapping::from_json(mj, (sdir / "partitioned.mapping.json").string());
           partition_brief = s.BriefReport();
         };
+        // The step's inputs now (graph, platform, mapping, dataset, preset, options, protocol,
+        // source commit), as its session would record them; null when they cannot be known yet.
+        auto fingerprint_now = [&]() -> json {
+          auto algo = AlgorithmRegistry::instance().get(st.algorithm).create(ao);
+          Mapping m;
+          if (mode == "accel") {
+            auto am = algo->accel_mapping(platform);
+            if (!am) return json();
+            m = *am;
+          } else if (mode == "partitioned") {
+            if (!partitioned) solve_partitioned(*algo);
+            m = *partitioned;
+          } else {
+            m = mapping_for_mode(mode, *algo, platform);
+          }
+          return session_fingerprint(*algo, platform, m, step_session_options(st, mode, dir, eo, true, inputs), as_run(eo, *algo));
+        };
+        json inputs_changed;
         if (o.resume && fs::exists(dir)) {
           RunFolder rf = read_run_folder(dir, mode, out);
-          bool same_mapping = true;
-          if (mode == "partitioned" && rf.status == "complete") {
+          // A step is kept or continued only when every input is the one its runs were made with;
+          // otherwise it is redone from the start (issue 23). A complete step whose only difference
+          // is the source commit is kept, and the report's log says so.
+          bool inputs_same = true;
+          if (rf.status == "complete" || rf.status == "interrupted") {
+            std::string where;
+            json prev = recorded_fingerprint(dir, &where);
             try {
-              solve_partitioned(*AlgorithmRegistry::instance().get(st.algorithm).create(ao));
+              json now = fingerprint_now();
+              if (!now.is_null()) {
+                std::vector<InputDifference> diffs;
+                if (prev.is_null()) diffs.push_back({"fingerprint", "the record of its inputs", "(none: written by an older adequa)"});
+                else diffs = fingerprint_differences(prev, now, where);
+                bool only_build = !diffs.empty();
+                for (const auto& d : diffs) only_build &= d.key == "build";
+                inputs_changed = json::array();
+                for (const auto& d : diffs) inputs_changed.push_back(d.key);
+                if (only_build && rf.status == "complete") {
+                  say(st.id + ": " + mode + ": kept, though made from another source commit " + diffs[0].detail);
+                } else if (!diffs.empty()) {
+                  inputs_same = false;
+                  std::string r = resume_refusal(diffs);
+                  r = r.substr(0, r.rfind("; --force-resume"));
+                  say(st.id + ": " + mode + ": redone from the start: " + r.substr(std::string("--resume: ").size()));
+                }
+              }
+            } catch (const Interrupted&) {
+              throw;
+            } catch (const std::exception& e) {
+              // Complete runs are never thrown away on a check that could not be made; a resumed
+              // session still refuses inputs that differ.
+              say(st.id + ": " + mode + ": could not check the kept runs' inputs (" + e.what() + ")");
+            }
+          }
+          bool same_mapping = true;
+          if (inputs_same && mode == "partitioned" && rf.status == "complete") {
+            try {
+              if (!partitioned) solve_partitioned(*AlgorithmRegistry::instance().get(st.algorithm).create(ao));
               json now(partitioned->assignment);
               same_mapping = rf.summary.contains("assignment") && rf.summary["assignment"] == now;
               if (!same_mapping)
@@ -371,12 +445,15 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
               say(st.id + ": partitioner: could not solve again to check the kept runs (" + e.what() + "); keeping them");
             }
           }
-          if (rf.status == "complete" && same_mapping && rf.runs_requested == eo.runs && rf.summary.value("warmup", -1) == eo.warmup) {
+          if (inputs_same && rf.status == "complete" && same_mapping && rf.runs_requested == eo.runs &&
+              rf.summary.value("warmup", -1) == eo.warmup) {
             eta.set_runs(eta_i, 0);
-            step_done(st.id + ": " + mode, t0, "kept (complete)", "reused", {{"runs_kept", rf.complete_runs}});
+            json extra = {{"runs_kept", rf.complete_runs}};
+            if (inputs_changed.is_array() && !inputs_changed.empty()) extra["inputs_changed"] = inputs_changed;
+            step_done(st.id + ": " + mode, t0, "kept (complete)", "reused", extra);
             continue;
           }
-          resume_here = rf.status == "interrupted" && rf.runs_requested == eo.runs;
+          resume_here = inputs_same && rf.status == "interrupted" && rf.runs_requested == eo.runs;
           // run_session continues after the leading complete runs.
           for (const auto& r : rf.runs) {
             if (r.status != "complete") break;
@@ -415,7 +492,9 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
           run_mode_session(st, mode, mapping, *algo, platform, dir, eo, resume_here, inputs, eta, first_run);
           std::error_code ec;
           fs::remove(dir / "status.json", ec);
-          step_done(st.id + ": " + mode, t0, resume_here ? "complete (resumed)" : "complete", "ran", run_split(dir, first_run));
+          json extra = run_split(dir, first_run);
+          if (!resume_here && inputs_changed.is_array() && !inputs_changed.empty()) extra["redone_because"] = inputs_changed;
+          step_done(st.id + ": " + mode, t0, resume_here ? "complete (resumed)" : "complete", "ran", extra);
         } catch (const Interrupted&) {
           step_done(st.id + ": " + mode, t0, "interrupted", "ran", run_split(dir, first_run));
           throw;

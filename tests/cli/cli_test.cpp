@@ -175,10 +175,12 @@ TEST(Cli, SigintKeepsCompletedRunsAndResumeFinishesThem) {
   EXPECT_FALSE(fs::exists(out / "records.partial.csv"));
   std::string rec = adequa::read_text_file(out / "records.csv");
   EXPECT_EQ(std::count(rec.begin(), rec.end(), '\n'), 1 + 60 * 10 * 4);
-  // Resuming with different settings is refused, naming the key.
+  // Resuming with different settings is refused, naming the input.
   Result bad = run_adequa("run --graph " + g.string() + " --mode cpu --runs 60 --frames 11 --quiet --resume --out " + out.string());
   EXPECT_EQ(bad.code, 2);
-  EXPECT_NE(bad.err.find("summary.json: frames: found number 10, expected number 11"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("--resume: --frames differs from the run being resumed (11 now, 10 in " + (out / "manifest.json").string() + ")"),
+            std::string::npos)
+      << bad.err;
 }
 
 TEST(Cli, SameInputSameOutputsAcrossRepeatedRuns) {

@@ -288,12 +288,15 @@ std::map<std::string, std::string> comparable(const fs::path& dir) {
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (!e.is_regular_file()) continue;
     std::string name = fs::relative(e.path(), dir).string();
+    // By file name: a run's own files (runs/run-NNNN/records.csv, trace.json) are read as the
+    // folder's are.
+    std::string base = e.path().filename().string();
     std::string ext = e.path().extension().string();
-    if (name == "trace.json" || name == "profile.json" || ext == ".png" || ext == ".log") continue;
+    if (base == "trace.json" || base == "profile.json" || ext == ".png" || ext == ".log") continue;
     std::string text = adequa::read_text_file(e.path());
     if (ext == ".json") {
       m[name] = without_timings(json::parse(text)).dump(1);
-    } else if (name == "records.csv" || name == "records.partial.csv") {
+    } else if (base == "records.csv" || base == "records.partial.csv") {
       // Rows sorted: under the async model they are appended in completion order, which is a
       // timing too; the set of (run, frame, block, unit, bytes) rows is what must not change.
       std::istringstream in(text);

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -681,4 +682,50 @@ TEST(ReportCommand, ProgressLineOnATerminalOnly) {
   EXPECT_NE(tty.find("ratslam multicore run 2/2 · all: ~"), std::string::npos) << tty;  // the cpu runs are timed by then
   EXPECT_NE(tty.find(" left ["), std::string::npos) << tty;
   EXPECT_NE(tty.find("/12 frames"), std::string::npos) << tty;  // one bar per mapping: its runs x frames
+}
+
+// Issue 23: `reproduce --resume` checks each step's inputs (the protocol, the dataset, the
+// mapping...) against those its kept runs were made with; a step whose inputs changed is redone
+// from the start, never mixed with the new protocol.
+TEST(ReportCommand, ResumeRedoesAStepWhoseInputsChanged) {
+  fs::path out = tmp_root() / "inputs_changed";
+  json plan = adequa::load_json_file(tiny_plan(false));
+  plan["studies"][0]["modes"] = {"cpu"};
+  fs::path plan_file = tmp_root() / "plan-inputs.json";
+  adequa::write_file_atomic(plan_file, adequa::dump_pretty(plan));
+  auto args = [&](int frames) {
+    return "reproduce --runs 2 --frames " + std::to_string(frames) + " --warmup 0 --quiet --no-profile --only ratslam --scenario " +
+           cpu_platform() + " --plan " + plan_file.string() + " --out " + out.string();
+  };
+  Result first = run_adequa(args(4));
+  ASSERT_EQ(first.code, 0) << first.err;
+  const fs::path cpu = out / "ratslam" / "cpu";
+  EXPECT_EQ(adequa::load_json_file(cpu / "summary.json")["frames"], 4);
+  auto cpu_step = [&](int invocation) {
+    json log = adequa::load_json_file(out / "reproduce_log.json");
+    for (const auto& st : log["invocations"][invocation]["steps"])
+      if (st["step"] == "ratslam: cpu") return st;
+    return json();
+  };
+
+  Result changed = run_adequa(args(5) + " --resume");
+  ASSERT_EQ(changed.code, 0) << changed.err;
+  EXPECT_NE(changed.err.find("ratslam: cpu: redone from the start: "), std::string::npos) << changed.err;
+  EXPECT_NE(changed.err.find("--frames"), std::string::npos) << changed.err;
+  json s = adequa::load_json_file(cpu / "summary.json");
+  EXPECT_EQ(s["frames"], 5);
+  EXPECT_EQ(s["runs_complete"], 2);
+  EXPECT_FALSE(s.contains("resumed_from_run"));  // a new session, not a continued one
+  for (const auto& r : adequa::report::parse_records(adequa::read_text_file(cpu / "records.csv"), "records.csv"))
+    EXPECT_LT(r.run, 2);
+  json step = cpu_step(1);
+  EXPECT_EQ(step["action"], "ran") << step.dump();
+  ASSERT_TRUE(step.contains("redone_because")) << step.dump();
+  EXPECT_NE(std::find(step["redone_because"].begin(), step["redone_because"].end(), json("frames")), step["redone_because"].end());
+
+  // The same inputs again: the step is kept.
+  Result same = run_adequa(args(5) + " --resume");
+  ASSERT_EQ(same.code, 0) << same.err;
+  EXPECT_EQ(same.err.find("redone from the start"), std::string::npos) << same.err;
+  EXPECT_EQ(cpu_step(2)["action"], "reused") << cpu_step(2).dump();
 }

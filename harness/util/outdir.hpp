@@ -10,6 +10,8 @@
 #include <initializer_list>
 #include <string>
 
+#include "harness/util/error.hpp"
+
 namespace adequa {
 
 // The folder to write for `dir` given to `flag` (the symlink's target when dir is one).
@@ -33,9 +35,9 @@ class FolderLock {
   const std::filesystem::path& dir() const { return dir_; }
   void release();  // what the destructor does, earlier
 
-  // Runs fn with dir locked; when fn throws and dir did not exist before, dir (holding only what
-  // fn left, which the project's writers never leave half written) is removed, so a bad input
-  // leaves no output folder behind.
+  // Runs fn with dir locked; when fn throws an InputError (a bad input) and dir did not exist
+  // before, dir is removed, so a bad input leaves no output folder behind. An interruption or an
+  // internal failure keeps what was written (partial results are marked as such by their writers).
   template <class Fn>
   static void with_lock(const std::filesystem::path& dir, Fn&& fn, const std::string& flag = "--out") {
     std::error_code ec;
@@ -43,7 +45,7 @@ class FolderLock {
     FolderLock lock(dir, flag);
     try {
       fn(lock.dir());
-    } catch (...) {
+    } catch (const InputError&) {
       if (!existed) {
         const std::filesystem::path d = lock.dir();
         lock.release();

@@ -7,6 +7,7 @@
 #include "harness/eval/evaluate.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/plot.hpp"
+#include "harness/util/outdir.hpp"
 
 namespace adequa::cli {
 namespace {
@@ -59,6 +60,7 @@ void register_eval(CLI::App& app) {
     o.loops = a->loops;
     o.meta = a->meta;
     o.loop_radius = a->loop_radius;
+    if (!a->plot.empty()) a->plot = check_output_file(a->plot, "--plot").string();
     json r = eval::evaluate(o);
     if (!a->plot.empty()) {
       if (!r.contains("plot")) throw InputError("--plot", "no trajectory estimate", "--est to plot");

@@ -10,6 +10,7 @@
 #include "harness/cli/command.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
+#include "harness/util/outdir.hpp"
 
 namespace {
 using namespace adequa;
@@ -49,6 +50,7 @@ void hoofr_commands(CLI::App& app) {
     c->add_flag("--no-augment", *no_augment, "Do not add rotated and scaled copies");
     c->add_flag("--json", *as_json, "Print the statistics as JSON");
     c->callback([=] {
+      *out = check_output_file(*out).string();
       const auto files = image_list(*images, *list);
       const auto r = hoofr::learn_pair_table(files, hoofr::ExtractorOptions{}, !*no_augment);
       write_file_atomic(*out, dump_pretty(r.file));
@@ -81,6 +83,7 @@ void hoofr_commands(CLI::App& app) {
     c->add_flag("--augment", *augment, "Add rotated and scaled copies of each image");
     c->add_flag("--json", *as_json, "Print the result as JSON");
     c->callback([=] {
+      *out = check_output_file(*out).string();
       const auto files = image_list(*images, *list);
       const auto p = pairs->empty() ? hoofr::default_pairs() : hoofr::load_pairs(*pairs);
       const auto imgs = hoofr::load_training_images(files, *augment);

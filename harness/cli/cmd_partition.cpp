@@ -246,6 +246,7 @@ void register_partition(CLI::App& app) {
     // Output files: absent or regular files (a symlink is resolved), never a device (issue 23).
     if (!args->out.empty()) args->out = check_output_file(args->out).string();
     if (!args->trace.empty()) args->trace = check_output_file(args->trace, "--trace").string();
+    if (!args->gantt.empty()) args->gantt = check_output_file(args->gantt, "--gantt").string();
     run_partition(*args);
   });
 }

@@ -8,6 +8,7 @@
 #include "harness/util/progress.hpp"
 #ifdef ADEQUA_HAVE_OPENCL
 #include "harness/units/opencl.hpp"
+#include "harness/util/outdir.hpp"
 #endif
 
 namespace adequa::cli {
@@ -65,6 +66,7 @@ void register_units(CLI::App& app) {
     c->add_option("--max-mib", *max_mib, "Largest copy, MiB")->check(CLI::Range(1, 4096));
     c->add_flag("--json", *js, "Print the platform file on standard output");
     c->callback([=] {
+      *out = check_output_file(*out).string();
       CalibrationOptions o;
       o.device = device_selection(*plat, *dev);
       o.repeats = *repeats;

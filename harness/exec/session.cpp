@@ -224,7 +224,7 @@ std::string resume_refusal(const std::vector<InputDifference>& diffs) {
     details += (i ? "; " : "") + diffs[i].label + " " + diffs[i].detail;
   }
   if (diffs.size() == 1) details = diffs[0].detail;
-  return "--resume: " + what + (diffs.size() == 1 ? " differs" : " differ") + " from the run being resumed " + details +
+  return "--resume: " + what + (diffs.size() == 1 ? " differs" : " differ") + " from the run being resumed" + (diffs.size() == 1 ? " " : ": ") + details +
          "; --force-resume accepts the difference";
 }
 

@@ -697,10 +697,10 @@ TEST(ReportCommand, ResumeRedoesAStepWhoseInputsChanged) {
     return "reproduce --runs 2 --frames " + std::to_string(frames) + " --warmup 0 --quiet --no-profile --only ratslam --scenario " +
            cpu_platform() + " --plan " + plan_file.string() + " --out " + out.string();
   };
-  Result first = run_adequa(args(4));
+  Result first = run_adequa(args(6));
   ASSERT_EQ(first.code, 0) << first.err;
   const fs::path cpu = out / "ratslam" / "cpu";
-  EXPECT_EQ(adequa::load_json_file(cpu / "summary.json")["frames"], 4);
+  EXPECT_EQ(adequa::load_json_file(cpu / "summary.json")["frames"], 6);
   auto cpu_step = [&](int invocation) {
     json log = adequa::load_json_file(out / "reproduce_log.json");
     for (const auto& st : log["invocations"][invocation]["steps"])
@@ -708,12 +708,12 @@ TEST(ReportCommand, ResumeRedoesAStepWhoseInputsChanged) {
     return json();
   };
 
-  Result changed = run_adequa(args(5) + " --resume");
+  Result changed = run_adequa(args(7) + " --resume");
   ASSERT_EQ(changed.code, 0) << changed.err;
   EXPECT_NE(changed.err.find("ratslam: cpu: redone from the start: "), std::string::npos) << changed.err;
   EXPECT_NE(changed.err.find("--frames"), std::string::npos) << changed.err;
   json s = adequa::load_json_file(cpu / "summary.json");
-  EXPECT_EQ(s["frames"], 5);
+  EXPECT_EQ(s["frames"], 7);
   EXPECT_EQ(s["runs_complete"], 2);
   EXPECT_FALSE(s.contains("resumed_from_run"));  // a new session, not a continued one
   for (const auto& r : adequa::report::parse_records(adequa::read_text_file(cpu / "records.csv"), "records.csv"))
@@ -724,7 +724,7 @@ TEST(ReportCommand, ResumeRedoesAStepWhoseInputsChanged) {
   EXPECT_NE(std::find(step["redone_because"].begin(), step["redone_because"].end(), json("frames")), step["redone_because"].end());
 
   // The same inputs again: the step is kept.
-  Result same = run_adequa(args(5) + " --resume");
+  Result same = run_adequa(args(7) + " --resume");
   ASSERT_EQ(same.code, 0) << same.err;
   EXPECT_EQ(same.err.find("redone from the start"), std::string::npos) << same.err;
   EXPECT_EQ(cpu_step(2)["action"], "reused") << cpu_step(2).dump();

@@ -3,6 +3,7 @@
 #include "algorithms/synth/synth_internal.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -75,6 +76,14 @@ std::uint64_t stream_bytes(const std::uint8_t* data, std::size_t bytes) {
   return acc;
 }
 
+double spin_us(const json& params, const std::string& kind) {
+  if (!params.contains("spin_us")) return 0;
+  const json& s = params["spin_us"];
+  if (s.is_number()) return s.get<double>();
+  if (s.is_object()) return s.value(kind, 0.0);
+  return 0;
+}
+
 namespace {
 
 using synth::mix64;
@@ -83,13 +92,17 @@ std::uint64_t mix(std::uint64_t h, std::uint64_t v) { return mix64(h, v); }
 class SynthBlock final : public BlockImpl {
  public:
   SynthBlock(const BlockSpec& spec, std::uint64_t seed, const std::vector<std::pair<std::string, std::uint64_t>>& outs,
-             std::atomic<std::uint64_t>* checksum)
+             std::atomic<std::uint64_t>* checksum, const std::string& kind)
       : outputs_(outs), seed_(seed), checksum_(checksum) {
     flops_ = spec.params.value("flops", std::uint64_t(0));
     stream_ = spec.params.value("stream_bytes", std::uint64_t(0));
+    spin_ns_ = std::int64_t(spin_us(spec.params, kind) * 1e3);
     memory_.assign(std::size_t(stream_ + 8), std::uint8_t(seed & 0xff));
   }
   void process(BlockContext& ctx) override {
+    // A known cost: busy-wait until spin_us of wall time have passed since the block started
+    // (the work below is done inside that time when it is shorter).
+    const auto spin_until = std::chrono::steady_clock::now() + std::chrono::nanoseconds(spin_ns_);
     // Fold the inputs into a digest so outputs depend on data, not on where blocks ran.
     std::uint64_t h = digest_seed(seed_, ctx.frame());
     for (const auto& in : ctx.inputs()) {
@@ -114,6 +127,8 @@ class SynthBlock final : public BlockImpl {
       double r = burn_flops(flops_, 1.0);
       sink_ += stream_bytes(memory_.data(), std::size_t(stream_)) + (r > 1e300 ? 1 : 0);
     }
+    while (spin_ns_ > 0 && std::chrono::steady_clock::now() < spin_until) {
+    }
     if (outputs_.empty()) checksum_->fetch_xor(mix(h, std::uint64_t(ctx.frame())));
     for (const auto& [port, bytes] : outputs_) {
       Buffer& out = ctx.output(port, bytes);
@@ -130,6 +145,7 @@ class SynthBlock final : public BlockImpl {
  private:
   std::vector<std::pair<std::string, std::uint64_t>> outputs_;
   std::uint64_t seed_, flops_ = 0, stream_ = 0, sink_ = 0;
+  std::int64_t spin_ns_ = 0;
   std::atomic<std::uint64_t>* checksum_;
   std::vector<std::uint8_t> memory_;
 };
@@ -151,7 +167,7 @@ std::unique_ptr<BlockImpl> SynthAlgorithm::make_block(const BlockSpec& block, Un
       if (!seen) outs.emplace_back(e.port, e.bytes);
     }
   std::uint64_t seed = std::hash<std::string>{}(block.id);
-  if (unit.kind() == "cpu" || unit.kind() == "cpu_pool") return std::make_unique<SynthBlock>(block, seed, outs, checksum_.get());
+  if (unit.kind() == "cpu" || unit.kind() == "cpu_pool") return std::make_unique<SynthBlock>(block, seed, outs, checksum_.get(), unit.kind());
 #ifdef ADEQUA_HAVE_OPENCL
   if (unit.kind() == "opencl") return make_opencl_block(block, seed, outs, checksum_.get());
 #endif

@@ -24,7 +24,12 @@ struct SynthOptions {
 // Deterministic for a seed.
 Graph make_synthetic_graph(const SynthOptions& o);
 
-// Runs any graph whose blocks carry "flops" / "stream_bytes" params (missing = 0). Outputs are a
+// A block's known cost in µs of wall time on a unit kind: params "spin_us" as a number (every kind)
+// or {"cpu": 2000, "cpu_pool": 500} (0 for a kind not named); the cpu and cpu_pool blocks busy-wait until that
+// much time has passed since it started (tests of the partitioner's model, `adequa validate`).
+double spin_us(const json& params, const std::string& kind);
+
+// Runs any graph whose blocks carry "flops" / "stream_bytes" / "spin_us" params (missing = 0). Outputs are a
 // deterministic function of the inputs, block id and frame, so every mapping gives the same
 // bytes; summary()'s "output_checksum" folds (order-independently) the digests that reach the
 // exit blocks over the last run, so runs under different mappings can be compared.

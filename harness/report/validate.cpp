@@ -183,6 +183,7 @@ struct Entry {
   std::string status = "planned";  // planned | complete | failed | not available | interrupted
   std::string reason;
   double predicted_ms = std::nan("");
+  double predicted_median_ms = std::nan("");  // the model on the per-block medians (robust to preemption)
   std::string predict_error;
   json blocks = json::object();  // block -> {unit, predicted_ms}
 };
@@ -192,6 +193,7 @@ json entry_json(const Entry& e) {
             {"assignment", e.mapping.assignment}, {"blocks", e.blocks}};
   if (!e.reason.empty()) j["reason"] = e.reason;
   j["predicted_ms"] = std::isfinite(e.predicted_ms) ? json(e.predicted_ms) : json(nullptr);
+  j["predicted_median_ms"] = std::isfinite(e.predicted_median_ms) ? json(e.predicted_median_ms) : json(nullptr);
   if (!e.predict_error.empty()) j["predict_error"] = e.predict_error;
   if (!e.mapping.split.empty()) j["split"] = e.mapping.split;
   return j;
@@ -399,6 +401,13 @@ ValidateResult validate(const ValidateOptions& o) {
   partition::BuildOptions bo;
   bo.profile_where = prof_file.string();
   partition::Problem prob = partition::build_problem(g, profile, platform, bo);
+  // The same model on the fitted medians per invocation: on a loaded machine a preempted block
+  // makes the mean, not the median (compared with the measured Σ of per-block medians).
+  Profile robust = profile;
+  for (auto& [id, b] : robust.blocks)
+    for (auto& [kind, t] : b.time_ms)
+      if (t.detail.contains("median")) t.mean = t.detail["median"].get<double>();
+  partition::Problem prob_median = partition::build_problem(g, robust, platform, bo);
   partition::Options po;
   po.model = partition::parse_model(model);
   po.objective = partition::Objective::Latency;
@@ -456,6 +465,11 @@ ValidateResult validate(const ValidateOptions& o) {
       s.assignment = partition::assignment_from(prob, e.mapping, e.id);
       partition::finish_summary(prob, po, s);
       e.predicted_ms = s.eval.latency_ms;
+      partition::Summary sm;
+      sm.solver = "given";
+      sm.assignment = partition::assignment_from(prob_median, e.mapping, e.id);
+      partition::finish_summary(prob_median, po, sm);
+      e.predicted_median_ms = sm.eval.latency_ms;
       for (const auto& t : s.schedule.tasks)
         e.blocks[prob.blocks[std::size_t(t.block)]] = {{"unit", prob.units[std::size_t(t.unit)].id}, {"predicted_ms", t.end - t.start}};
     } catch (const std::exception& ex) {
@@ -490,6 +504,7 @@ struct Row {
   bool measured = false, ok = false;
   std::string why;
   double predicted = std::nan("");
+  double predicted_median = std::nan(""), measured_median = std::nan(""), error_median_pct = std::nan("");
   MeanCi ci;
   std::vector<double> per_run;
   double error_pct = std::nan("");
@@ -505,11 +520,30 @@ struct Metrics {
   }
 };
 
-Metrics metrics_of(const std::vector<const Row*>& rows) {
+// Σ over blocks and transfers of (median time per invocation × invocations per frame), over the
+// complete runs: what the model computes, from times a preemption does not move.
+double median_sum(const RunFolder& f) {
+  std::map<std::string, std::vector<double>> ms;
+  std::set<std::pair<int, std::int64_t>> frames;
+  for (const auto& r : f.rows) {
+    frames.insert({r.run, r.frame});
+    ms[r.block].push_back(r.ms());
+  }
+  if (frames.empty()) return std::nan("");
+  double s = 0;
+  for (auto& [b, xs] : ms) s += compute_stats(xs).median * double(xs.size()) / double(frames.size());
+  return s;
+}
+
+Metrics metrics_of(const std::vector<const Row*>& rows, bool median = false) {
   Metrics m;
   std::vector<double> p, x;
-  for (const Row* r : rows) p.push_back(r->predicted), x.push_back(r->ci.mean);
-  m.n = int(rows.size());
+  for (const Row* r : rows) {
+    if (median && !std::isfinite(r->error_median_pct)) continue;
+    p.push_back(median ? r->predicted_median : r->predicted);
+    x.push_back(median ? r->measured_median : r->ci.mean);
+  }
+  m.n = int(p.size());
   m.mape = mape_pct(p, x);
   m.spearman = spearman_rho(p, x);
   m.kendall = kendall_tau_b(p, x);
@@ -542,6 +576,7 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
     r.folder = pj.value("folder", "mappings/" + r.id);
     r.in_sample = fed.count(r.id) > 0;
     if (!pj["predicted_ms"].is_null()) r.predicted = pj["predicted_ms"].get<double>();
+    if (pj.contains("predicted_median_ms") && !pj["predicted_median_ms"].is_null()) r.predicted_median = pj["predicted_median_ms"].get<double>();
     const fs::path dir = out / r.folder;
     try {
       RunFolder f = read_run_folder(dir, r.id, out);
@@ -550,6 +585,7 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
         r.ci = mean_ci(r.per_run);
         r.runs = f.complete_runs;
         r.measured = true;
+        r.measured_median = median_sum(f);
       } else {
         r.why = f.status + (f.reason.empty() ? "" : ": " + f.reason);
       }
@@ -560,6 +596,8 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
     if (r.measured && !std::isfinite(r.predicted)) r.why = "no prediction: " + pj.value("predict_error", std::string("the model could not be fitted"));
     r.ok = r.measured && std::isfinite(r.predicted) && r.ci.mean > 0;
     if (r.ok) r.error_pct = (r.predicted - r.ci.mean) / r.ci.mean * 100;
+    if (r.ok && r.measured_median > 0 && std::isfinite(r.predicted_median))
+      r.error_median_pct = (r.predicted_median - r.measured_median) / r.measured_median * 100;
     rows.push_back(std::move(r));
   }
   std::vector<const Row*> ok_all, ok_oos;
@@ -569,6 +607,7 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
       if (!r.in_sample) ok_oos.push_back(&r);
     }
   Metrics m_all = metrics_of(ok_all), m_oos = metrics_of(ok_oos);
+  Metrics r_all = metrics_of(ok_all, true), r_oos = metrics_of(ok_oos, true);
   const Row* best = nullptr;
   const Row* chosen = nullptr;
   const Row* paper = nullptr;
@@ -637,6 +676,9 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
                        {"runs", r.runs}};
     if (!r.ok) e["why"] = r.why;
     e["error_pct"] = f(r.error_pct);
+    e["predicted_median_ms"] = f(r.predicted_median);
+    e["measured_median_ms"] = f(r.measured_median);
+    e["error_median_pct"] = f(r.error_median_pct);
     jm.push_back(e);
   }
   write_file_atomic(out / "validate.csv", csv);
@@ -647,6 +689,9 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
                   {"partitioner", plan.value("partitioner", json::object())}, {"paper", plan.value("paper", json::object())},
                   {"skipped_single_kind", plan.value("skipped_single_kind", json::object())},
                   {"metrics", {{"all", m_all.to_json()}, {"out_of_sample", m_oos.to_json()}}},
+                  {"metrics_median", {{"all", r_all.to_json()}, {"out_of_sample", r_oos.to_json()},
+                                      {"definition", "predicted on the fitted medians per invocation against the measured "
+                                                     "Σ of per-block medians × invocations per frame (robust to preemption)"}}},
                   {"regret", f(reg)}, {"predicted_optimum_within_best_ci", within_j},
                   {"best", best ? json(best->id) : json(nullptr)}, {"chosen", chosen ? json(chosen->id) : json(nullptr)},
                   {"interrupted", plan.value("interrupted", false)}, {"mappings", jm}};
@@ -692,15 +737,15 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
                     pr.value("warmup", 0), model);
   if (plan.value("interrupted", false)) md += " **Interrupted**: only the mappings that completed are reported.";
   md += "\n\n## What the model was fitted on\n\n";
-  const json& fit = plan.value("fit", json::object());
+  const json fit = plan.value("fit", json::object());
   md += fit.value("source", std::string("(not fitted)")) + ".";
   if (!fit.value("fed", json::array()).empty()) {
     md += " Fed by:";
     for (const auto& x : fit["fed"]) md += " `" + x.value("id", "") + "` (" + roles_str(x["roles"]) + ", `mappings/" + x.value("id", "") + "`)";
     md += ".";
   }
-  for (auto it = plan.value("skipped_single_kind", json::object()).begin(); it != plan.value("skipped_single_kind", json::object()).end(); ++it)
-    md += " " + it.key() + " skipped: " + it.value().get<std::string>() + ".";
+  const json skipped = plan.value("skipped_single_kind", json::object());
+  for (auto it = skipped.begin(); it != skipped.end(); ++it) md += " " + it.key() + " skipped: " + it.value().get<std::string>() + ".";
   if (fit.contains("error")) md += " " + fit["error"].get<std::string>() + ".";
   md += " Fitted profile: `fitted.profile.json`.\n\n";
   md += "The measured single-kind mappings are **in sample**: the model was fitted on their own runs, so their error measures "
@@ -718,7 +763,13 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
 
   md += "## Summary\n\n| over | n | MAPE % | Spearman | Kendall tau-b |\n|---|---:|---:|---:|---:|\n";
   md += fmt::format("| all mappings | {} | {} | {} | {} |\n", m_all.n, fmt_num(m_all.mape, 2), fmt_num(m_all.spearman), fmt_num(m_all.kendall));
-  md += fmt::format("| out of sample | {} | {} | {} | {} |\n\n", m_oos.n, fmt_num(m_oos.mape, 2), fmt_num(m_oos.spearman), fmt_num(m_oos.kendall));
+  md += fmt::format("| out of sample | {} | {} | {} | {} |\n", m_oos.n, fmt_num(m_oos.mape, 2), fmt_num(m_oos.spearman), fmt_num(m_oos.kendall));
+  md += fmt::format("| all, medians | {} | {} | {} | {} |\n", r_all.n, fmt_num(r_all.mape, 2), fmt_num(r_all.spearman), fmt_num(r_all.kendall));
+  md += fmt::format("| out of sample, medians | {} | {} | {} | {} |\n\n", r_oos.n, fmt_num(r_oos.mape, 2), fmt_num(r_oos.spearman),
+                    fmt_num(r_oos.kendall));
+  md += "The first two rows are the claim: mean frame times. The \"medians\" rows compare the same model on the fitted medians per "
+        "invocation with the measured Σ of per-block medians: where they are much better than the means, the misses come from "
+        "preemption and load on this machine (a few long frames), not from the model's composition of block costs.\n\n";
   if (best) md += fmt::format("Measured best: `{}` ({} ms). ", best->id, fmt_num(best->ci.mean));
   if (chosen) md += fmt::format("The partitioner's choice: `{}` ({} ms measured, {} ms predicted). ", chosen->id,
                                 chosen->measured ? fmt_num(chosen->ci.mean) : "not measured", fmt_num(chosen->predicted));
@@ -745,11 +796,13 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
         (model == "sync" ? " (expected latency: blocks weighted by activation plus modelled transfers)" : " (makespan)") +
         ". Measured: per run the mean frame time (" + (model == "sync" ? "Σ of block and transfer times per frame" : "each frame's span") +
         "), mean ± 95 % CI (Student's t) over the run means. Error = (predicted − measured) / measured.\n\n";
-  md += "| mapping | roles | sample | predicted ms | measured ms ± CI (n) | error % | folder |\n|---|---|---|---:|---:|---:|---|\n";
+  md += "| mapping | roles | sample | predicted ms | measured ms ± CI (n) | error % | predicted / measured, medians ms | error % | folder |\n"
+        "|---|---|---|---:|---:|---:|---:|---:|---|\n";
   for (const auto& r : rows) {
     std::string meas = r.measured ? fmt::format("{} ± {} ({})", fmt_num(r.ci.mean), fmt_num(r.ci.half_width), r.per_run.size()) : "— (" + r.why + ")";
-    md += fmt::format("| `{}` | {} | {} | {} | {} | {} | `{}` |\n", r.id, roles_str(r.plan["roles"]), r.in_sample ? "in" : "out",
-                      fmt_num(r.predicted), meas, fmt_num(r.error_pct, 2), r.folder);
+    md += fmt::format("| `{}` | {} | {} | {} | {} | {} | {} / {} | {} | `{}` |\n", r.id, roles_str(r.plan["roles"]), r.in_sample ? "in" : "out",
+                      fmt_num(r.predicted), meas, fmt_num(r.error_pct, 2), fmt_num(r.predicted_median), fmt_num(r.measured_median),
+                      fmt_num(r.error_median_pct, 2), r.folder);
   }
   md += "\nAssignments: `validate.csv` (one row per mapping) and each folder's `mapping.json`. All figures: `validate.json`.\n";
   write_file_atomic(out / "validate.md", md);

@@ -167,7 +167,8 @@ std::unique_ptr<BlockImpl> SynthAlgorithm::make_block(const BlockSpec& block, Un
       if (!seen) outs.emplace_back(e.port, e.bytes);
     }
   std::uint64_t seed = std::hash<std::string>{}(block.id);
-  if (unit.kind() == "cpu" || unit.kind() == "cpu_pool") return std::make_unique<SynthBlock>(block, seed, outs, checksum_.get(), unit.kind());
+  if (unit.kind() == "cpu" || unit.kind() == "cpu_pool")
+    return std::make_unique<SynthBlock>(block, seed, outs, checksum_.get(), unit.kind());
 #ifdef ADEQUA_HAVE_OPENCL
   if (unit.kind() == "opencl") return make_opencl_block(block, seed, outs, checksum_.get());
 #endif

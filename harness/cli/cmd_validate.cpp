@@ -92,6 +92,8 @@ void run(ValidateArgs a, const std::vector<std::string>& given) {
       write_file_atomic(req_file, dump_pretty(req));
     }
     a.algo.dataset = fs::absolute(ddir).string();
+    // The preset `adequa reproduce` runs on this rendered world (scenarios/reproduce.json).
+    if (a.algo.algorithm == "ratslam" && a.algo.preset.empty()) a.algo.preset = "new_college";
   }
   o.inputs = a.algo.provenance();
   if (!a.profile_from.empty()) o.inputs["profile_from"] = a.profile_from;
@@ -120,7 +122,8 @@ void run(ValidateArgs a, const std::vector<std::string>& given) {
 
 void register_validate(CLI::App& app) {
   auto a = std::make_shared<ValidateArgs>();
-  CLI::App* c = app.add_subcommand("validate", "Test the partitioner out of sample: fit on single-kind runs, predict and measure every mapping");
+  CLI::App* c =
+      app.add_subcommand("validate", "Test the partitioner out of sample: fit on single-kind runs, predict and measure every mapping");
   a->algo.add_to(c);
   c->add_option("--platform", a->platform, "Platform file (default: this machine's units)");
   c->add_option("--scenario", a->scenario, "local (calibrate this machine's links), a name in scenarios/ or a platform file");

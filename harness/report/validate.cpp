@@ -266,7 +266,8 @@ ValidateResult validate(const ValidateOptions& o) {
       try {
         RunFolder rf = read_run_folder(dir, e.id, out);
         if (rf.status == "complete" && rf.runs_requested == o.exec.runs && rf.frames == o.exec.frames &&
-            rf.summary.value("warmup", std::int64_t(-1)) == o.exec.warmup && rf.summary.value("assignment", json()) == json(e.mapping.assignment)) {
+            rf.summary.value("warmup", std::int64_t(-1)) == o.exec.warmup &&
+            rf.summary.value("assignment", json()) == json(e.mapping.assignment)) {
           e.status = "complete";
           say(fmt::format("mapping {}/{} ({}): kept (complete, same mapping and protocol)", k, n, e.id));
           return;
@@ -576,7 +577,8 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
     r.folder = pj.value("folder", "mappings/" + r.id);
     r.in_sample = fed.count(r.id) > 0;
     if (!pj["predicted_ms"].is_null()) r.predicted = pj["predicted_ms"].get<double>();
-    if (pj.contains("predicted_median_ms") && !pj["predicted_median_ms"].is_null()) r.predicted_median = pj["predicted_median_ms"].get<double>();
+    if (pj.contains("predicted_median_ms") && !pj["predicted_median_ms"].is_null())
+      r.predicted_median = pj["predicted_median_ms"].get<double>();
     const fs::path dir = out / r.folder;
     try {
       RunFolder f = read_run_folder(dir, r.id, out);
@@ -593,7 +595,8 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
       r.why = e.what();
     }
     if (r.why.empty() && !r.measured) r.why = pj.value("reason", pj.value("status", "not measured"));
-    if (r.measured && !std::isfinite(r.predicted)) r.why = "no prediction: " + pj.value("predict_error", std::string("the model could not be fitted"));
+    if (r.measured && !std::isfinite(r.predicted))
+      r.why = "no prediction: " + pj.value("predict_error", std::string("the model could not be fitted"));
     r.ok = r.measured && std::isfinite(r.predicted) && r.ci.mean > 0;
     if (r.ok) r.error_pct = (r.predicted - r.ci.mean) / r.ci.mean * 100;
     if (r.ok && r.measured_median > 0 && std::isfinite(r.predicted_median))
@@ -701,7 +704,8 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
                   {"worst_mapping", blist[i].second.worst_id}, {"worst_error_pct", blist[i].second.worst}});
   summary["largest_block_errors"] = wb;
   json wm = json::array();
-  for (std::size_t i = 0; i < std::min<std::size_t>(5, worst.size()); ++i) wm.push_back({{"id", worst[i]->id}, {"error_pct", worst[i]->error_pct}});
+  for (std::size_t i = 0; i < std::min<std::size_t>(5, worst.size()); ++i)
+    wm.push_back({{"id", worst[i]->id}, {"error_pct", worst[i]->error_pct}});
   summary["largest_mapping_errors"] = wm;
   int failed = 0;
   for (const auto& r : rows) failed += r.plan.value("status", "") == "failed";
@@ -741,7 +745,8 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
   md += fit.value("source", std::string("(not fitted)")) + ".";
   if (!fit.value("fed", json::array()).empty()) {
     md += " Fed by:";
-    for (const auto& x : fit["fed"]) md += " `" + x.value("id", "") + "` (" + roles_str(x["roles"]) + ", `mappings/" + x.value("id", "") + "`)";
+    for (const auto& x : fit["fed"])
+      md += " `" + x.value("id", "") + "` (" + roles_str(x["roles"]) + ", `mappings/" + x.value("id", "") + "`)";
     md += ".";
   }
   const json skipped = plan.value("skipped_single_kind", json::object());
@@ -756,15 +761,20 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
   md += ".\n\n";
   if (plan.contains("partitioner")) {
     const json& p = plan["partitioner"];
-    md += p.contains("error") ? "The partitioner failed: " + p["error"].get<std::string>() + ".\n\n"
-                              : "The partitioner's choice (`" + p.value("solver", "") + "` on the fitted profile): " + p.value("brief", "") + "\n\n";
+    md += p.contains("error")
+              ? "The partitioner failed: " + p["error"].get<std::string>() + ".\n\n"
+              : "The partitioner's choice (`" + p.value("solver", "") + "` on the fitted profile): " + p.value("brief", "") + "\n\n";
   }
-  if (plan.contains("paper") && plan["paper"].contains("error")) md += "The paper's mapping: " + plan["paper"]["error"].get<std::string>() + ".\n\n";
+  if (plan.contains("paper") && plan["paper"].contains("error"))
+    md += "The paper's mapping: " + plan["paper"]["error"].get<std::string>() + ".\n\n";
 
   md += "## Summary\n\n| over | n | MAPE % | Spearman | Kendall tau-b |\n|---|---:|---:|---:|---:|\n";
-  md += fmt::format("| all mappings | {} | {} | {} | {} |\n", m_all.n, fmt_num(m_all.mape, 2), fmt_num(m_all.spearman), fmt_num(m_all.kendall));
-  md += fmt::format("| out of sample | {} | {} | {} | {} |\n", m_oos.n, fmt_num(m_oos.mape, 2), fmt_num(m_oos.spearman), fmt_num(m_oos.kendall));
-  md += fmt::format("| all, medians | {} | {} | {} | {} |\n", r_all.n, fmt_num(r_all.mape, 2), fmt_num(r_all.spearman), fmt_num(r_all.kendall));
+  md += fmt::format("| all mappings | {} | {} | {} | {} |\n", m_all.n, fmt_num(m_all.mape, 2), fmt_num(m_all.spearman),
+                    fmt_num(m_all.kendall));
+  md += fmt::format("| out of sample | {} | {} | {} | {} |\n", m_oos.n, fmt_num(m_oos.mape, 2), fmt_num(m_oos.spearman),
+                    fmt_num(m_oos.kendall));
+  md += fmt::format("| all, medians | {} | {} | {} | {} |\n", r_all.n, fmt_num(r_all.mape, 2), fmt_num(r_all.spearman),
+                    fmt_num(r_all.kendall));
   md += fmt::format("| out of sample, medians | {} | {} | {} | {} |\n\n", r_oos.n, fmt_num(r_oos.mape, 2), fmt_num(r_oos.spearman),
                     fmt_num(r_oos.kendall));
   md += "The first two rows are the claim: mean frame times. The \"medians\" rows compare the same model on the fitted medians per "
@@ -773,9 +783,12 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
   if (best) md += fmt::format("Measured best: `{}` ({} ms). ", best->id, fmt_num(best->ci.mean));
   if (chosen) md += fmt::format("The partitioner's choice: `{}` ({} ms measured, {} ms predicted). ", chosen->id,
                                 chosen->measured ? fmt_num(chosen->ci.mean) : "not measured", fmt_num(chosen->predicted));
-  md += fmt::format("Regret (its measured time / the measured best − 1): {}. ", std::isfinite(reg) ? fmt::format("{:.2f} %", reg * 100) : "n/a");
+  md += fmt::format("Regret (its measured time / the measured best − 1): {}. ",
+                    std::isfinite(reg) ? fmt::format("{:.2f} %", reg * 100) : "n/a");
   md += "Predicted optimum within the measured optimum's 95 % CI: " + within + ".";
-  if (paper) md += fmt::format(" The paper's mapping: `{}` ({} ms measured).", paper->id, paper->measured ? fmt_num(paper->ci.mean) : "not measured");
+  if (paper)
+    md +=
+        fmt::format(" The paper's mapping: `{}` ({} ms measured).", paper->id, paper->measured ? fmt_num(paper->ci.mean) : "not measured");
   md += "\n\n";
   if (!worst.empty()) {
     md += "Largest mapping errors:";
@@ -790,19 +803,21 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
                         blist[i].second.worst_id, fmt_num(blist[i].second.worst, 1));
     md += ".\n\n";
   }
-  md += ok1 ? "![predicted vs measured](figures/validate-scatter.png)\n\n" : "Scatter plot not drawn (no point, or python3/matplotlib missing): data in `figures/validate-scatter.json`.\n\n";
+  md += ok1 ? "![predicted vs measured](figures/validate-scatter.png)\n\n"
+            : "Scatter plot not drawn (no point, or python3/matplotlib missing): data in `figures/validate-scatter.json`.\n\n";
   md += ok2 ? "![sorted](figures/validate-sorted.png)\n\n" : "Sorted plot not drawn: data in `figures/validate-sorted.json`.\n\n";
   md += "## Per mapping\n\nPredicted: the " + model + " model on the fitted profile" +
         (model == "sync" ? " (expected latency: blocks weighted by activation plus modelled transfers)" : " (makespan)") +
         ". Measured: per run the mean frame time (" + (model == "sync" ? "Σ of block and transfer times per frame" : "each frame's span") +
         "), mean ± 95 % CI (Student's t) over the run means. Error = (predicted − measured) / measured.\n\n";
-  md += "| mapping | roles | sample | predicted ms | measured ms ± CI (n) | error % | predicted / measured, medians ms | error % | folder |\n"
-        "|---|---|---|---:|---:|---:|---:|---:|---|\n";
+  md += "| mapping | roles | sample | predicted ms | measured ms ± CI (n) | error % | predicted / measured, medians ms | error % "
+        "| folder |\n|---|---|---|---:|---:|---:|---:|---:|---|\n";
   for (const auto& r : rows) {
-    std::string meas = r.measured ? fmt::format("{} ± {} ({})", fmt_num(r.ci.mean), fmt_num(r.ci.half_width), r.per_run.size()) : "— (" + r.why + ")";
-    md += fmt::format("| `{}` | {} | {} | {} | {} | {} | {} / {} | {} | `{}` |\n", r.id, roles_str(r.plan["roles"]), r.in_sample ? "in" : "out",
-                      fmt_num(r.predicted), meas, fmt_num(r.error_pct, 2), fmt_num(r.predicted_median), fmt_num(r.measured_median),
-                      fmt_num(r.error_median_pct, 2), r.folder);
+    std::string meas =
+        r.measured ? fmt::format("{} ± {} ({})", fmt_num(r.ci.mean), fmt_num(r.ci.half_width), r.per_run.size()) : "— (" + r.why + ")";
+    md += fmt::format("| `{}` | {} | {} | {} | {} | {} | {} / {} | {} | `{}` |\n", r.id, roles_str(r.plan["roles"]),
+                      r.in_sample ? "in" : "out", fmt_num(r.predicted), meas, fmt_num(r.error_pct, 2), fmt_num(r.predicted_median),
+                      fmt_num(r.measured_median), fmt_num(r.error_median_pct, 2), r.folder);
   }
   md += "\nAssignments: `validate.csv` (one row per mapping) and each folder's `mapping.json`. All figures: `validate.json`.\n";
   write_file_atomic(out / "validate.md", md);

@@ -16,6 +16,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
+
+PLAIN = FuncFormatter(lambda v, _: f"{v:g}")
 
 
 def finite(v):
@@ -51,6 +54,9 @@ def scatter(d, png):
         ax.set_ylim(lo, hi)
     ax.set_xscale("log")
     ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(PLAIN)
+        axis.set_minor_formatter(PLAIN)
     ax.set_xlabel("predicted frame time (ms)")
     ax.set_ylabel("measured frame time (ms, mean over runs, 95 % CI)")
     ax.set_title(d.get("title", ""), fontsize=10)
@@ -81,6 +87,7 @@ def sorted_bars(d, png):
     ax.set_xticks(xs)
     ax.set_xticklabels([b["id"] for b in bars], rotation=90, fontsize=7)
     ax.set_yscale("log")
+    ax.yaxis.set_major_formatter(PLAIN)
     ax.set_ylabel("measured frame time (ms)")
     ax.set_title(d.get("title", ""), fontsize=10)
     from matplotlib.patches import Patch

@@ -580,6 +580,11 @@ ValidateResult write_validate_report(const fs::path& out, const json& plan) {
     if (pj.contains("predicted_median_ms") && !pj["predicted_median_ms"].is_null())
       r.predicted_median = pj["predicted_median_ms"].get<double>();
     const fs::path dir = out / r.folder;
+    if (pj.value("status", "") == "planned" && !fs::exists(dir / "summary.json")) {
+      r.why = plan.value("interrupted", false) ? "not run: the validation was interrupted before it" : "not run";
+      rows.push_back(std::move(r));
+      continue;
+    }
     try {
       RunFolder f = read_run_folder(dir, r.id, out);
       if (f.usable() && f.status == "complete") {

@@ -298,6 +298,7 @@ ValidateResult validate(const ValidateOptions& o) {
       so.name = o.algorithm;
       so.mode = (dir / "mapping.json").string();
       so.trace = false;
+      so.force = true;  // validate made this folder a moment ago and put only mapping.json in it
       so.inputs = o.inputs;
       so.inputs["mapping"] = "mapping.json";
       so.inputs["roles"] = e.roles;
@@ -400,6 +401,7 @@ ValidateResult validate(const ValidateOptions& o) {
   plan["fit"] = fit;
 
   partition::BuildOptions bo;
+  bo.split = false;  // the executor runs every block wholly on one unit (split mappings are refused)
   bo.profile_where = prof_file.string();
   partition::Problem prob = partition::build_problem(g, profile, platform, bo);
   // The same model on the fitted medians per invocation: on a loaded machine a preempted block

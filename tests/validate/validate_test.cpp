@@ -183,7 +183,12 @@ TEST(ValidateSynthetic, EveryPredictionMatchesItsMeasurement) {
     std::ifstream la("/proc/loadavg");
     la >> load1;
   }
-  const bool quiet_machine = load1 < 0.9 * double(std::max(1u, std::thread::hardware_concurrency()));
+  // The strict checks need a machine that runs nothing else: ctest runs tests in parallel and
+  // the load average lags, so they run only when ADEQUA_QUIET_MACHINE=1 says so (and the load
+  // agrees); otherwise the prediction must lie within the runs' own noise.
+  const char* quiet_env = std::getenv("ADEQUA_QUIET_MACHINE");
+  const bool quiet_machine = quiet_env && std::string(quiet_env) == "1" &&
+                             load1 < 0.9 * double(std::max(1u, std::thread::hardware_concurrency()));
   json fitted_ci = 0.0;
   for (const auto& m : v["mappings"])
     if (m["in_sample"].get<bool>()) fitted_ci = fitted_ci.get<double>() + m["measured"]["ci95_ms"].get<double>();

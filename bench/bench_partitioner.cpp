@@ -110,23 +110,19 @@ void BM_Exhaustive20Energy(benchmark::State& st) {
 }
 BENCHMARK(BM_Exhaustive20Energy)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-void BM_Exact12Async(benchmark::State& st, const char* solver) {
-  Problem p = layered(12, 2, unsigned(st.range(0)), 3);
+// Exact async solves on random layered graphs: 12 blocks (issue 7: proofs < 10 s) and issue 22's
+// scale target, 24 blocks, within the 60 s limit. Both on 3 units (2 cpu + 1 gpu); "optimal" says
+// whether the proof came (1) or the limit (0).
+void BM_ExactAsync(benchmark::State& st, const char* solver, int blocks, int width) {
+  Problem p = layered(blocks, 2, unsigned(st.range(0)), width);
   Summary s;
   for (auto _ : st) s = solve(p, opts(solver, Model::Async));
   report(st, s);
 }
+void BM_Exact12Async(benchmark::State& st, const char* solver) { BM_ExactAsync(st, solver, 12, 3); }
+void BM_Exact24Async(benchmark::State& st, const char* solver) { BM_ExactAsync(st, solver, 24, 4); }
 BENCHMARK_CAPTURE(BM_Exact12Async, bnb, "bnb")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Exact12Async, milp, "milp")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
-
-// Issue 22's scale target: exact async optima proven for 24 blocks on 3 units (2 cpu + 1 gpu)
-// within the 60 s limit; "optimal" says whether the proof came (1) or the limit (0).
-void BM_Exact24Async(benchmark::State& st, const char* solver) {
-  Problem p = layered(24, 2, unsigned(st.range(0)), 4);
-  Summary s;
-  for (auto _ : st) s = solve(p, opts(solver, Model::Async));
-  report(st, s);
-}
 BENCHMARK_CAPTURE(BM_Exact24Async, bnb, "bnb")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_Exact24Async, milp, "milp")->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond)->Iterations(1);
 

@@ -116,6 +116,14 @@ target_link_libraries(adequa_harness INTERFACE adequa_exec adequa_data adequa_ev
 adequa_folder_library(adequa_synth algorithms/synth adequa_exec)
 adequa_folder_library(adequa_ratslam algorithms/ratslam adequa_exec adequa_data adequa_eval)
 adequa_folder_library(adequa_hoofr algorithms/hoofr adequa_exec adequa_data adequa_eval Ceres::ceres)
+# Descriptor matching is Hamming distances (popcount of 256 bits). Without -mpopcnt, x86-64's
+# baseline ISA turns every __builtin_popcountll into a call to libgcc's software __popcountdi2: 17 %
+# of all instructions of a HOOFR-SLAM run measured under callgrind. Every x86-64 CPU since 2008 has
+# POPCNT; -DADEQUA_POPCNT=OFF builds for an older one (aarch64, the Jetson, has it natively).
+option(ADEQUA_POPCNT "Use the POPCNT instruction for HOOFR-SLAM's Hamming distances on x86-64" ON)
+if(ADEQUA_POPCNT AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_compile_options(adequa_hoofr PRIVATE -mpopcnt)
+endif()
 add_library(adequa_algorithms INTERFACE)
 target_link_libraries(adequa_algorithms INTERFACE adequa_synth adequa_ratslam adequa_hoofr)
 

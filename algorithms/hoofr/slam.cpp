@@ -252,6 +252,12 @@ std::unique_ptr<FeatureExtractor> make_extractor(const std::string& kind, const 
 
 HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) : opts_(std::move(opts)), dataset_(std::move(dataset)) {
   if (!dataset_) throw InputError("hoofr", "no dataset", "--dataset DIR (a KITTI-layout folder)");
+#if defined(__x86_64__) && defined(__POPCNT__)
+  // This library was built with -mpopcnt (ADEQUA_POPCNT, CMakeLists.txt): refuse a CPU without it
+  // here, before any Hamming distance, rather than die of SIGILL.
+  if (!__builtin_cpu_supports("popcnt"))
+    throw std::runtime_error("hoofr: this CPU has no POPCNT instruction; rebuild with cmake -DADEQUA_POPCNT=OFF");
+#endif
   const auto calib = dataset_->calibration();
   if (!calib || calib->fx <= 0 || calib->baseline <= 0)
     throw InputError((std::filesystem::path(dataset_->path()) / "calib.txt").string(), calib ? "a calibration without a stereo baseline" : "no calibration",

@@ -17,7 +17,7 @@ struct ReproduceArgs {
   int runs = 0;
   std::int64_t frames = 0, warmup = -1;
   std::vector<std::string> only, datasets;
-  bool quick = false, paper = false, json = false, resume = false, no_profile = false, quiet = false;
+  bool quick = false, paper = false, json = false, resume = false, no_profile = false, no_validate = false, quiet = false;
 };
 
 std::string command_line(const ReproduceArgs& a) {
@@ -31,6 +31,7 @@ std::string command_line(const ReproduceArgs& a) {
   for (const auto& s : a.only) c += " --only " + s;
   for (const auto& d : a.datasets) c += " --dataset " + d;
   if (a.no_profile) c += " --no-profile";
+  if (a.no_validate) c += " --no-validate";
   if (!a.plan.empty()) c += " --plan " + a.plan;
   if (!a.out.empty()) c += " --out " + a.out;
   if (!a.data.empty()) c += " --data " + a.data;
@@ -62,6 +63,7 @@ void run(const ReproduceArgs& a) {
     o.datasets[d.substr(0, eq)] = d.substr(eq + 1);
   }
   o.profile = !a.no_profile;
+  o.validate = !a.no_validate;
   o.valgrind = a.valgrind;
   o.progress = !a.quiet;
   o.command_line = command_line(a);
@@ -96,6 +98,7 @@ void register_reproduce(CLI::App& app) {
   c->add_option("--only", a->only, "Run only this study (repeatable): e.g. ratslam, hoofr");
   c->add_option("--dataset", a->datasets, "STUDY=DIR: use this dataset instead of the rendered default (repeatable)");
   c->add_flag("--no-profile", a->no_profile, "Skip the callgrind profiles (Table I says not run)");
+  c->add_flag("--no-validate", a->no_validate, "Skip the out-of-sample validation of the studies that declare one (the report says not run)");
   c->add_option("--valgrind", a->valgrind, "The valgrind program (default: valgrind on PATH)");
   c->add_flag("--resume", a->resume, "Keep complete results in --out and continue interrupted runs");
   c->add_flag("--paper", a->paper, "Only the paper's own tables (recomputed) and the partitioner on its platforms");

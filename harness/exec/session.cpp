@@ -18,6 +18,7 @@
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/hash.hpp"
+#include "harness/util/machine.hpp"
 #include "harness/util/outdir.hpp"
 
 namespace adequa {
@@ -348,9 +349,10 @@ json run_session(Algorithm& algo, const Platform& platform, const Mapping& mappi
   }
   eo.first_run = std::min(int(committed.size()), eo.runs);
 
-  char host[256] = {0};
-  ::gethostname(host, sizeof host - 1);
-  const json machine = {{"host", host}, {"hardware_threads", std::thread::hardware_concurrency()}};
+  // The context that decides whether two results compare (issue 17): CPU, governor, load at the
+  // start (and, in the final summary, at the end), compiler, commit.
+  json machine = machine_context();
+  machine["hardware_threads"] = std::thread::hardware_concurrency();
   const std::string created = utc_now();
   auto t0 = std::chrono::steady_clock::now();
   // summary.json from the committed runs (and the partial one); `final` adds the algorithm's counts.
@@ -377,6 +379,7 @@ json run_session(Algorithm& algo, const Platform& platform, const Mapping& mappi
     if (!final) s["in_progress"] = true;  // written after a committed run; the session went on
     s["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     s["machine"] = machine;
+    if (final) s["machine"]["load_average_end"] = load_average();
     s["created"] = created;
     s["inputs"] = o.inputs;
     s["fingerprint"] = fp;

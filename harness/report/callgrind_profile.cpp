@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
-#include <sys/utsname.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,6 +17,7 @@
 
 #include "harness/exec/callgrind_toggle.hpp"
 #include "harness/graph/graph.hpp"
+#include "harness/util/machine.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/progress.hpp"
@@ -30,25 +30,6 @@ extern char** environ;
 namespace adequa::report {
 namespace fs = std::filesystem;
 namespace cg = adequa::callgrind;
-
-json machine_info() {
-  json m;
-  struct utsname u {};
-  if (::uname(&u) == 0) {
-    m["system"] = std::string(u.sysname) + " " + u.release;
-    m["arch"] = u.machine;
-    m["host"] = u.nodename;
-  }
-  std::ifstream cpu("/proc/cpuinfo");
-  for (std::string line; std::getline(cpu, line);)
-    if (line.rfind("model name", 0) == 0) {
-      auto k = line.find(':');
-      if (k != std::string::npos) m["cpu"] = line.substr(k + 2);
-      break;
-    }
-  m["cores"] = std::thread::hardware_concurrency();
-  return m;
-}
 
 void write_table1_outputs(const Profile& p, const fs::path& dir, const std::string& title) {
   ensure_writable_dir(dir);
@@ -221,7 +202,7 @@ ProfileResult profile_under_callgrind(const ProfileRequest& a) {
   meta["dataset"] = a.dataset;
   meta["frames"] = a.frames;
   meta["mode"] = a.mode;
-  meta["machine"] = machine_info();
+  meta["machine"] = machine_context();
   GraphInfo gi = graph_info(run_dir / "graph.json");
   res.profile = cg::to_profile(att, gi.groups, meta, gi.io);
   res.parts = att.parts;

@@ -39,7 +39,4 @@ ProfileResult profile_under_callgrind(const ProfileRequest& r);
 // Table I files from a profile: profile.json, table1.md, table1.csv in dir.
 void write_table1_outputs(const Profile& p, const std::filesystem::path& dir, const std::string& title);
 
-// uname, CPU model and core count, for profile meta and reports.
-json machine_info();
-
 }  // namespace adequa::report

@@ -1,5 +1,7 @@
 #include "harness/report/plan.hpp"
 
+#include <fmt/format.h>
+
 #include "harness/util/error.hpp"
 
 namespace adequa::report {
@@ -17,7 +19,7 @@ std::vector<std::string> strings(const JsonView& v) {
 Study parse_study(const JsonView& v) {
   v.require_object();
   v.allow_only({"id", "algorithm", "preset", "title", "dataset", "options", "modes", "profile", "partition", "growth", "table1_paper",
-                "accuracy", "comment"});
+                "accuracy", "validate", "comment"});
   Study s;
   s.id = v.at("id").get_string();
   s.algorithm = v.at("algorithm").get_string();
@@ -75,6 +77,25 @@ Study parse_study(const JsonView& v) {
     s.profile_quick_frames = int(p.int_or("quick_frames", s.profile_quick_frames));
     s.profile_warmup = int(p.int_or("warmup", s.profile_warmup));
     s.profile = p.bool_or("enabled", true);
+  }
+  if (v.has("validate")) {
+    JsonView p = v.at("validate");
+    p.allow_only({"runs", "quick_runs", "frames", "quick_frames", "warmup", "quick_warmup", "max_mappings", "quick_max_mappings", "comment"});
+    ValidateSpec vs;
+    auto positive = [&](const char* key, std::int64_t def, std::int64_t min) {
+      std::int64_t x = p.int_or(key, def);
+      if (x < min) p.at(key).fail(fmt::format("an integer of at least {}", min));
+      return x;
+    };
+    vs.runs = int(positive("runs", vs.runs, 1));
+    vs.quick_runs = int(positive("quick_runs", vs.quick_runs, 1));
+    vs.frames = positive("frames", vs.frames, 1);
+    vs.quick_frames = positive("quick_frames", vs.quick_frames, 1);
+    vs.warmup = positive("warmup", vs.warmup, 0);
+    vs.quick_warmup = positive("quick_warmup", vs.quick_warmup, 0);
+    vs.max_mappings = int(positive("max_mappings", vs.max_mappings, 1));
+    vs.quick_max_mappings = int(positive("quick_max_mappings", vs.quick_max_mappings, 1));
+    s.validate = vs;
   }
   if (v.has("partition")) {
     JsonView p = v.at("partition");

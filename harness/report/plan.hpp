@@ -50,6 +50,14 @@ struct AccuracyGate {
   bool required = true;
 };
 
+// `adequa validate` inside a reproduction (issue 17, item 2): the out-of-sample test of the
+// partitioner over the study's mapping space, at its own (reduced) protocol.
+struct ValidateSpec {
+  int runs = 3, quick_runs = 2;
+  std::int64_t frames = 100, quick_frames = 30, warmup = 5, quick_warmup = 2;
+  int max_mappings = 32, quick_max_mappings = 8;
+};
+
 struct Study {
   std::string id, algorithm, preset, title;
   std::optional<SynthDataset> synth;   // default dataset
@@ -63,6 +71,7 @@ struct Study {
   std::vector<PaperTable1Row> table1_paper;
   std::string table1_source;           // "Table I (i7 @ 1.8 GHz)"
   std::vector<AccuracyGate> accuracy;  // gates; every gate's metric is shown beside the timings
+  std::optional<ValidateSpec> validate;  // run `adequa validate` on the study's algorithm and dataset
   // Mappings run the same algorithm, so their accuracy must agree: a metric of one mapping more
   // than this relative amount (plus accuracy_agree_abs) from the cpu mapping's is flagged.
   double accuracy_agree_rel = 0.05, accuracy_agree_abs = 1e-6;

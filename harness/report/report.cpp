@@ -105,6 +105,73 @@ MeasuredProfile measured_profile(const fs::path& sdir, const std::vector<std::st
 
 namespace {
 
+// The summary of a validate.json inside the report: the metrics out of sample and over all
+// mappings, the partitioner's regret, each against issue 17's targets (computed here, not in prose).
+std::string validate_markdown(const json& v, const std::string& folder) {
+  auto num = [](const json& x, const char* f) { return x.is_number() ? fmt::format(fmt::runtime(f), x.get<double>()) : std::string("n/a"); };
+  auto target = [](const json& x, bool at_least, double limit) -> std::string {
+    if (!x.is_number()) return "not computed";
+    double d = x.get<double>();
+    return (at_least ? d >= limit : d <= limit) ? "met" : "**missed**";
+  };
+  const json& m = v.value("metrics", json::object());
+  const json a = m.value("all", json::object()), o = m.value("out_of_sample", json::object());
+  std::string md = fmt::format("Fitted on {}; {} ({} model). Predicted = the model's frame time for the mapping; measured = its runs "
+                               "(`{}/validate.md` has every mapping with its run folder).\n\n",
+                               v.value("fit", json::object()).value("source", std::string("the single-kind mappings' runs")),
+                               v.value("sampling", json("")).is_string() ? v.value("sampling", std::string()) : std::string("mappings measured"),
+                               v.value("model", std::string("sync")), folder);
+  md += "| figure | out of sample | all mappings | target (out of sample) |\n|---|---:|---:|---|\n";
+  md += fmt::format("| mappings | {} | {} | |\n", o.value("n", 0), a.value("n", 0));
+  md += fmt::format("| MAPE | {} | {} | ≤ 10 %: {} |\n", num(o.value("mape_pct", json()), "{:.1f} %"), num(a.value("mape_pct", json()), "{:.1f} %"),
+                    target(o.value("mape_pct", json()), false, 10));
+  md += fmt::format("| Spearman ρ | {} | {} | ≥ 0.9: {} |\n", num(o.value("spearman", json()), "{:.3f}"), num(a.value("spearman", json()), "{:.3f}"),
+                    target(o.value("spearman", json()), true, 0.9));
+  md += fmt::format("| Kendall τ-b | {} | {} | |\n", num(o.value("kendall_tau_b", json()), "{:.3f}"), num(a.value("kendall_tau_b", json()), "{:.3f}"));
+  const json reg = v.value("regret", json());
+  md += fmt::format("| partitioner's regret (measured time of its choice / best measured − 1) | {} | | ≤ 5 %: {} |\n",
+                    reg.is_number() ? fmt::format("{:.1f} %", reg.get<double>() * 100) : std::string("n/a"),
+                    reg.is_number() ? (reg.get<double>() <= 0.05 ? std::string("met") : std::string("**missed**")) : std::string("not computed"));
+  const json within = v.value("predicted_optimum_within_best_ci", json());
+  md += fmt::format("| its choice within the measured best's 95 % CI | {} | | |\n",
+                    within.is_boolean() ? (within.get<bool>() ? "yes" : "no") : std::string("n/a"));
+  md += "\n";
+  if (v.contains("chosen") && v.contains("best") && v["chosen"].is_string() && v["best"].is_string())
+    md += "The partitioner chose `" + v["chosen"].get<std::string>() + "`; the measured best is `" + v["best"].get<std::string>() + "`.";
+  const json worst = v.value("largest_mapping_errors", json::array());
+  if (!worst.empty()) {
+    std::vector<std::string> w;
+    for (const auto& e : worst) w.push_back(fmt::format("`{}` {:+.1f} %", e.value("id", std::string("?")), e.value("error_pct", 0.0)));
+    md += " Largest mapping errors: " + fmt::format("{}", fmt::join(w, ", ")) + ".";
+  }
+  const json wb = v.value("largest_block_errors", json::array());
+  if (!wb.empty()) {
+    std::vector<std::string> w;
+    for (const auto& e : wb) w.push_back(fmt::format("{} {:.1f} % mean |error|", e.value("block", std::string("?")), e.value("mean_abs_error_pct", 0.0)));
+    md += " Blocks the model misses most: " + fmt::format("{}", fmt::join(w, ", ")) + ".";
+  }
+  if (int f = v.value("failed", 0)) md += fmt::format(" **{} mappings failed** (listed in `{}/validate.md`).", f, folder);
+  md += "\n\nFigures: `" + folder + "/figures/`.\n\n";
+  return md;
+}
+
+// The machine lines of "How this was made": what decides whether two results compare (issue 17).
+std::string machine_markdown(const json& m) {
+  auto load = [](const json& a) {
+    if (!a.is_array() || a.size() != 3) return std::string("unknown");
+    return fmt::format("{:.2f} / {:.2f} / {:.2f}", a[0].get<double>(), a[1].get<double>(), a[2].get<double>());
+  };
+  std::string md = "- machine: " + m.value("cpu", std::string("?")) + ", " + std::to_string(m.value("cores", 0)) + " hardware threads, " +
+                   m.value("system", std::string("")) + "; frequency governor: " + m.value("governor", std::string("not recorded")) + "\n";
+  if (m.contains("load_average"))
+    md += "- load average (1 / 5 / 15 min) at the start: " + load(m["load_average"]) +
+          (m.contains("load_average_end") ? ", at the end: " + load(m["load_average_end"]) : std::string()) + "\n";
+  if (m.contains("compiler"))
+    md += "- build: " + m.value("compiler", std::string("?")) + ", " + m.value("build_type", std::string("?")) + ", commit " +
+          (m.value("commit", std::string()).empty() ? std::string("unknown") : m.value("commit", std::string())) + "\n";
+  return md;
+}
+
 std::string slug(const std::string& s) {
   std::string o;
   for (char c : s) {
@@ -217,7 +284,31 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
   md += "- platform: `" + context.value("platform_source", platform.name) + "`: ";
   for (const auto& u : platform.units) md += fmt::format("{} ({}, {} thread(s), memory {}) ", u.id, u.kind, u.threads, u.memory);
   md += "\n";
-  if (context.contains("machine")) md += "- machine: " + context["machine"].value("cpu", std::string("?")) + ", " + std::to_string(context["machine"].value("cores", 0)) + " hardware threads, " + context["machine"].value("system", std::string("")) + "\n";
+  if (context.contains("machine")) md += machine_markdown(context["machine"]);
+  {
+    // The OpenCL devices the runs used, as their summaries recorded them (platform, device, driver).
+    std::set<std::string> devs;
+    for (const Study& st : plan.studies)
+      for (const auto& mode : st.modes) {
+        std::error_code ec;
+        const fs::path sf = out / st.id / mode / "summary.json";
+        if (!fs::is_regular_file(sf, ec)) continue;
+        json sj;
+        try {
+          sj = load_json_file(sf);
+        } catch (const std::exception&) {
+          continue;
+        }
+        const json units = sj.value("units", json::object());
+        for (const auto& [id, u] : units.items()) {
+          if (u.value("kind", "") != "opencl" || !u.contains("device")) continue;
+          const json& d = u["device"];
+          devs.insert(fmt::format("{} on {} ({}; driver {})", d.value("device_name", std::string("?")), d.value("platform_name", std::string("?")),
+                                  d.value("version", std::string("?")), d.value("driver_version", std::string("not recorded"))));
+        }
+      }
+    for (const auto& d : devs) md += "- OpenCL device: " + d + "\n";
+  }
   md += "- plan: `" + context.value("plan", std::string("")) + "` (studies, table layouts, paper values)\n";
   if (context.contains("wall_s")) md += fmt::format("- wall time of the last command: {:.1f} s\n", context["wall_s"].get<double>());
   if (context.value("interrupted", false))
@@ -432,6 +523,32 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
         sj["predicted_vs_measured"] = pj;
       } catch (const std::exception& e) {
         md += std::string("Not available: ") + e.what() + "\n\n";
+      }
+    }
+
+    // ---- the out-of-sample validation (issue 17, item 2) ----
+    if (st.validate) {
+      md += "## Out-of-sample validation of the partitioner (`adequa validate`)\n\n";
+      const fs::path vdir = sdir / "validate";
+      std::error_code ec;
+      if (fs::is_regular_file(vdir / "validate.json", ec)) {
+        try {
+          json v = load_json_file(vdir / "validate.json");
+          md += validate_markdown(v, st.id + "/validate");
+          sj["validate"] = {{"folder", st.id + "/validate"}, {"metrics", v.value("metrics", json::object())}, {"regret", v.value("regret", json())},
+                            {"predicted_optimum_within_best_ci", v.value("predicted_optimum_within_best_ci", json())},
+                            {"chosen", v.value("chosen", json())}, {"best", v.value("best", json())}, {"failed", v.value("failed", 0)}};
+        } catch (const std::exception& e) {
+          md += std::string("Not readable: ") + e.what() + "\n\n";
+          res.failed.push_back(st.id + "/validate: " + e.what());
+        }
+      } else if (fs::is_regular_file(vdir / "status.json", ec)) {
+        json stj = load_json_file(vdir / "status.json");
+        const std::string note = stj.value("note", std::string("no reason recorded"));
+        md += "**FAILED**: " + note + "\n\n";
+        res.failed.push_back(st.id + "/validate: " + note);
+      } else {
+        md += "Not run in this folder (`--no-validate`, or a `--only` run of other steps).\n\n";
       }
     }
 

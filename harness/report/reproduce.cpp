@@ -2,6 +2,7 @@
 // partitioner's mapping, then the report (report.cpp). Every step writes into its own folder of
 // out/<study>/ and is kept when complete, so --resume only redoes what is missing or partial.
 #include "harness/report/reproduce.hpp"
+#include "harness/report/validate.hpp"
 
 #include <time.h>
 
@@ -22,6 +23,7 @@
 #include "harness/report/internal.hpp"
 #include "harness/report/reproduce_log.hpp"
 #include "harness/units/calibrate.hpp"
+#include "harness/util/machine.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/outdir.hpp"
@@ -222,7 +224,7 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
   context["plan"] = plan_file.string();
   context["quick"] = o.quick;
   context["protocol"] = {{"runs", eo.runs}, {"frames", eo.frames}, {"warmup", eo.warmup}, {"model", eo.model}};
-  context["machine"] = machine_info();
+  context["machine"] = machine_context();
   context["resume"] = o.resume;
   if (!o.only.empty()) context["only"] = o.only;
   ReproduceLog log(out, {{"command", o.command_line}, {"resume", o.resume}, {"quick", o.quick}, {"only", o.only}, {"scenario", o.scenario},
@@ -499,6 +501,55 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
           step_done(st.id + ": " + mode, t0, std::string("failed: ") + e.what(), "ran", run_split(dir, first_run));
         }
       }
+
+      // 4. The out-of-sample validation of the partitioner over the study's mapping space
+      // (issue 17, item 2): fitted on single-kind runs, every mapping (or an even sample)
+      // predicted and measured; the report quotes its summary.
+      if (st.validate && o.validate) {
+        check_interrupt();
+        auto t0 = std::chrono::steady_clock::now();
+        const ValidateSpec& vs = *st.validate;
+        ValidateOptions vo;
+        vo.algorithm = st.algorithm;
+        const std::string alg_name = st.algorithm;
+        const AlgorithmOptions vao = ao;
+        vo.make = [alg_name, vao] { return AlgorithmRegistry::instance().get(alg_name).create(vao); };
+        vo.platform = platform;
+        vo.platform_source = platform_source;
+        vo.exec.model = eo.model;
+        vo.exec.runs = o.quick ? vs.quick_runs : vs.runs;
+        // Never more frames than the study's own protocol (its dataset is rendered for that).
+        vo.exec.frames = std::min(o.quick ? vs.quick_frames : vs.frames, eo.frames);
+        vo.exec.warmup = std::min(o.quick ? vs.quick_warmup : vs.warmup, eo.warmup);
+        vo.max_mappings = o.quick ? vs.quick_max_mappings : vs.max_mappings;
+        vo.out = sdir / "validate";
+        vo.resume = o.resume;
+        vo.progress = o.progress;
+        vo.inputs = inputs;
+        vo.command_line = o.command_line + "  # validate step of " + st.id;
+        say(fmt::format("{}: validate — up to {} mappings, {} runs × {} frames (+{} warm-up) each", st.id, vo.max_mappings, vo.exec.runs,
+                        vo.exec.frames, vo.exec.warmup));
+        try {
+          ensure_writable_dir(vo.out);
+          std::error_code ec;
+          fs::remove(vo.out / "status.json", ec);
+          ValidateResult vr = validate(vo);
+          const json& m = vr.summary["metrics"]["out_of_sample"];
+          auto num = [](const json& x, const char* fmt_s) { return x.is_number() ? fmt::format(fmt::runtime(fmt_s), x.get<double>()) : std::string("n/a"); };
+          std::string brief = fmt::format("complete: {} mappings out of sample, MAPE {}, Spearman {}, regret {}{}", m.value("n", 0),
+                                          num(m.value("mape_pct", json()), "{:.1f} %"), num(m.value("spearman", json()), "{:.2f}"),
+                                          vr.summary.value("regret", json()).is_number() ? fmt::format("{:.1f} %", vr.summary["regret"].get<double>() * 100) : std::string("n/a"),
+                                          vr.failed ? fmt::format(", {} mappings failed", vr.failed) : std::string());
+          step_done(st.id + ": validate", t0, brief, "ran");
+        } catch (const Interrupted&) {
+          step_done(st.id + ": validate", t0, "interrupted", "ran");
+          throw;
+        } catch (const std::exception& e) {
+          // The report lists it as FAILED (and reproduce exits 1), as for a failed mapping.
+          write_run_status(vo.out, "failed", e.what());
+          step_done(st.id + ": validate", t0, std::string("failed: ") + e.what(), "ran");
+        }
+      }
     }
   } catch (const Interrupted&) {
     interrupted = true;
@@ -508,6 +559,7 @@ ReproduceResult reproduce(const ReproduceOptions& o) {
     throw;
   }
   context["steps"] = steps;
+  context["machine"]["load_average_end"] = load_average();
   context["interrupted"] = interrupted;
   context["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   log.finish(interrupted ? "interrupted" : "complete");

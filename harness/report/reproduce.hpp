@@ -30,6 +30,7 @@ struct ReproduceOptions {
   std::vector<std::string> only;    // study ids ("" = all)
   std::map<std::string, std::string> datasets;  // study id -> dataset folder
   bool profile = true;              // run callgrind (Table I)
+  bool validate = true;             // run `adequa validate` for the studies whose plan asks for it
   std::string valgrind;             // "" = on PATH
   std::filesystem::path program;    // the adequa binary profiled under callgrind ("" = this one)
   bool progress = true;

@@ -19,6 +19,7 @@
 #include "harness/report/internal.hpp"
 #include "harness/report/records.hpp"
 #include "harness/report/tables.hpp"
+#include "harness/util/machine.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/plot.hpp"
@@ -238,7 +239,7 @@ ValidateResult validate(const ValidateOptions& o) {
 
   json plan = {{"format", "adequa.validate-plan/1"}, {"algorithm", o.algorithm}, {"command", o.command_line},
                {"platform_source", o.platform_source}, {"inputs", o.inputs}, {"model", model}, {"seed", o.seed},
-               {"max_mappings", o.max_mappings}, {"machine", machine_info()},
+               {"max_mappings", o.max_mappings}, {"machine", machine_context()},
                {"protocol", {{"runs", o.exec.runs}, {"frames", o.exec.frames}, {"warmup", o.exec.warmup}}}};
   std::vector<Entry> entries;
   std::map<std::string, std::size_t> by_key;

@@ -32,7 +32,8 @@ void check(cl_int err, const char* what) {
 
 json DeviceInfo::to_json() const {
   return {{"platform", platform}, {"device", device}, {"platform_name", platform_name}, {"device_name", device_name},
-          {"vendor", vendor}, {"version", version}, {"type", type}, {"global_mem_bytes", global_mem_bytes},
+          {"vendor", vendor}, {"version", version}, {"platform_version", platform_version},
+          {"driver_version", driver_version}, {"type", type}, {"global_mem_bytes", global_mem_bytes},
           {"max_work_group", max_work_group}, {"compute_units", compute_units}};
 }
 
@@ -76,6 +77,8 @@ static DeviceInfo describe_device(int pi, cl_platform_id p, int di, cl_device_id
   info.device_name = device_str(d, CL_DEVICE_NAME);
   info.vendor = device_str(d, CL_DEVICE_VENDOR);
   info.version = device_str(d, CL_DEVICE_VERSION);
+  info.platform_version = platform_str(p, CL_PLATFORM_VERSION);
+  info.driver_version = device_str(d, CL_DRIVER_VERSION);
   cl_device_type t = 0;
   clGetDeviceInfo(d, CL_DEVICE_TYPE, sizeof t, &t, nullptr);
   info.type = (t & CL_DEVICE_TYPE_GPU) ? "GPU" : (t & CL_DEVICE_TYPE_ACCELERATOR) ? "accelerator" : (t & CL_DEVICE_TYPE_CPU) ? "CPU" : "other";

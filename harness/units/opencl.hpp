@@ -23,7 +23,7 @@ namespace adequa::ocl {
 
 struct DeviceInfo {
   int platform = 0, device = 0;
-  std::string platform_name, device_name, vendor, version, type;
+  std::string platform_name, platform_version, device_name, vendor, version, driver_version, type;
   std::uint64_t global_mem_bytes = 0;
   std::size_t max_work_group = 0;
   unsigned compute_units = 0;

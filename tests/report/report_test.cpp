@@ -1,6 +1,7 @@
 // harness/report: the paper's table arithmetic and layout, the traceability of every cell to
 // run records, failed and interrupted runs reported but never averaged, and `adequa reproduce`
 // end to end on tiny frame counts.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -296,6 +297,11 @@ TEST(ReportPlan, BadPlansNameTheKey) {
   bad(R"({"format": "adequa.reproduce-plan/1", "studies": [{"id": "a", "algorithm": "x"}],
           "tables": [{"id": "T", "study": "a", "columns": [{"mode": "cpu"}], "accelerations": [{"of": "accel", "vs": "cpu"}], "rows": []}]})",
       "accelerations[0].of");
+  bad(R"({"format": "adequa.reproduce-plan/1", "studies": [{"id": "a", "algorithm": "x", "validate": {"runs": 0}}]})", "validate.runs");
+  bad(R"({"format": "adequa.reproduce-plan/1", "studies": [{"id": "a", "algorithm": "x", "validate": {"mappings": 3}}]})", "mappings");
+  // The source plan asks for the validation of both studies.
+  Plan p = load_plan(fs::path(ADEQUA_SOURCE_DIR) / "scenarios" / "reproduce.json", ADEQUA_SOURCE_DIR);
+  for (const auto& st : p.studies) EXPECT_TRUE(st.validate.has_value()) << st.id;
 }
 
 TEST(ReportCommand, PaperTablesAndDecisions) {
@@ -318,6 +324,10 @@ fs::path tiny_plan(bool profile) {
   json plan = json::parse(adequa::read_text_file(fs::path(ADEQUA_SOURCE_DIR) / "scenarios" / "reproduce.json"));
   json& rs = plan["studies"][0];
   rs["profile"] = {{"frames", 3}, {"quick_frames", 3}, {"warmup", 1}, {"enabled", profile}};
+  // The out-of-sample validation step: in the reproduction that writes every part, tiny; the
+  // other tests leave it out (it is tested on its own in tests/validate).
+  if (profile) rs["validate"] = {{"runs", 1}, {"quick_runs", 1}, {"max_mappings", 3}, {"quick_max_mappings", 3}};
+  else rs.erase("validate");
   json broken = {{"id", "hoofr"}, {"algorithm", "hoofr"}, {"title", "HOOFR-SLAM without a dataset (must fail, reported)"}, {"modes", {"cpu", "multicore"}},
                  {"profile", {{"enabled", false}}}};
   plan["studies"][1] = broken;
@@ -524,6 +534,23 @@ TEST(ReportCommand, QuickReproductionOfRatSlamWritesEveryPart) {
   EXPECT_NE(md.find("| cpu | failed |"), std::string::npos);
   check_traceable(out);
   check_figures_traceable(out);
+  // The out-of-sample validation ran as the study's last step; the report quotes its figures
+  // from validate.json, each against the issue's target (issue 17, item 2).
+  ASSERT_TRUE(fs::exists(out / "ratslam" / "validate" / "validate.json")) << md;
+  json v = adequa::load_json_file(out / "ratslam" / "validate" / "validate.json");
+  EXPECT_NE(md.find("## Out-of-sample validation of the partitioner"), std::string::npos);
+  EXPECT_NE(md.find(fmt::format("| mappings | {} | {} |", v["metrics"]["out_of_sample"]["n"].get<int>(), v["metrics"]["all"]["n"].get<int>())),
+            std::string::npos) << md;
+  EXPECT_NE(md.find("| MAPE | "), std::string::npos);
+  EXPECT_EQ(rep["studies"]["ratslam"]["validate"]["metrics"], v["metrics"]);
+  // The context that decides whether two results compare (issue 17, item 5).
+  for (const char* k : {"governor", "load_average", "load_average_end", "compiler", "commit", "cpu"})
+    EXPECT_TRUE(rep["context"]["machine"].contains(k)) << k;
+  EXPECT_NE(md.find("frequency governor: "), std::string::npos);
+  EXPECT_NE(md.find("- load average (1 / 5 / 15 min) at the start: "), std::string::npos);
+  json cpu_summary = adequa::load_json_file(out / "ratslam" / "cpu" / "summary.json");
+  for (const char* k : {"governor", "load_average", "load_average_end", "compiler", "commit"})
+    EXPECT_TRUE(cpu_summary["machine"].contains(k)) << k;
   // CPU load per core: a file per mapping beside its records, one figure per mapping or the reason.
   for (const char* m : {"cpu", "multicore", "partitioned"}) {
     fs::path dir = out / "ratslam" / m;

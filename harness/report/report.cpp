@@ -319,6 +319,11 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
   }
   md += "\n";
 
+  // The headline: each study's frame time per mapping, from the records (the README's table is
+  // this file, checked by a test; issue 17, item 7).
+  md += "@@HEADLINE@@";
+  json headline = json::object();
+  std::string headline_md;
   std::vector<StudyFacts> facts;
   for (const Study& st : plan.studies) {
     const fs::path sdir = out / st.id;
@@ -348,6 +353,16 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
       for (const auto& r : f.runs) runs.push_back({{"run", r.run}, {"status", r.status}, {"frames_done", r.frames_done}});
       sj["mappings"][mode] = {{"status", f.status}, {"reason", f.reason}, {"complete_runs", f.complete_runs}, {"runs", runs}, {"folder", f.rel},
                               {"accuracy", acc.to_json()}};
+      {
+        json h = {{"status", f.status}, {"folder", f.rel}};
+        if (f.status == "INVALID" || f.status == "failed" || f.status == "not available") h["reason"] = f.reason;
+        else if (f.usable()) {
+          Cell c = frame_time_cell(f);
+          if (c.available) h["frame"] = c.to_json();
+        }
+        if (acc.checked) h["accuracy"] = acc.text();
+        headline[st.id]["mappings"][mode] = h;
+      }
       folders.emplace(mode, std::move(f));
     }
     md += "\nOnly complete runs enter the tables; a partial run (interrupted), a failed mapping or one that breaks the study's accuracy "
@@ -918,6 +933,48 @@ ReproduceResult write_report(const Plan& plan, const Platform& platform, const f
         "machine on the datasets named above, with OpenCL on POCL (a CPU device) as the only accelerator, so absolute times are not comparable — "
         "the ratios and trends are what to compare.\n";
 
+  {
+    const std::map<std::string, std::string> label = {
+        {"cpu", "single-core CPU"}, {"multicore", "multi-core CPU"}, {"accel", "CPU + accelerator"}, {"partitioned", "partitioner's mapping"}};
+    std::vector<std::string> modes;
+    for (const Study& st : plan.studies)
+      for (const auto& m : st.modes)
+        if (std::find(modes.begin(), modes.end(), m) == modes.end()) modes.push_back(m);
+    std::string h = "| study |";
+    for (const auto& m : modes) h += " " + (label.count(m) ? label.at(m) : m) + " |";
+    h += "\n|---|";
+    for (std::size_t i = 0; i < modes.size(); ++i) h += "---:|";
+    h += "\n";
+    for (const Study& st : plan.studies) {
+      if (!headline.contains(st.id)) continue;
+      h += "| " + st.title + " |";
+      for (const auto& m : modes) {
+        const json e = headline[st.id]["mappings"].value(m, json::object());
+        std::string cell = "—";
+        const std::string status = e.value("status", std::string());
+        if (status == "INVALID") cell = "INVALID";
+        else if (status == "failed" || status == "not available") cell = status;
+        else if (e.contains("frame")) {
+          const json& c = e["frame"];
+          double ci = c.value("ci95_ms", json()).is_number() ? c["ci95_ms"].get<double>() : std::nan("");
+          cell = std::isfinite(ci) ? fmt::format("{} ± {} ({})", fmt_ms(c["mean_ms"].get<double>()), fmt_ms(ci), c.value("n_runs", 0))
+                                   : fmt::format("{} ({})", fmt_ms(c["mean_ms"].get<double>()), c.value("n_runs", 0));
+        }
+        h += " " + cell + " |";
+      }
+      h += "\n";
+    }
+    const json& proto = context.value("protocol", json::object());
+    headline_md = h + fmt::format("\nms per frame: Σ of every block and transfer per frame, mean ± the 95 % confidence interval over "
+                                  "the run means (n runs); protocol {} runs × {} frames; INVALID: broke an accuracy gate (see the Runs "
+                                  "tables). Made by `{}`.\n",
+                                  proto.value("runs", 0), proto.value("frames", 0), context.value("command", std::string("adequa reproduce")));
+    write_file_atomic(tables_dir / "headline.md", headline_md);
+    write_file_atomic(tables_dir / "headline.json", dump_pretty(json{{"format", "adequa.headline/1"}, {"studies", headline}}));
+    const std::size_t at = md.find("@@HEADLINE@@");
+    if (at != std::string::npos) md.replace(at, 12, "## Headline\n\n" + headline_md + "\nFile: `tables/headline.md`.\n\n");
+    summary["headline"] = headline;
+  }
   summary["invalid"] = res.invalid;
   summary["failed"] = res.failed;
   if (!res.invalid.empty() || !res.failed.empty()) {

@@ -25,6 +25,9 @@ struct Behaviour {
   bool relax_on_action_only() const { return compat; }   // §8.21: relaxation only on action frames
   bool flat_patch_is_one() const { return compat; }      // §8.14: flat patch (std 0) → NaN → 1.0
   bool single_step_translation() const { return compat; }// §8.8: v_c > 1 cell per step under-counts
+  // §8.7 (FB3 step 5): the wrap of the translated layer drops the two one-axis contributions that
+  // cross one edge into the corner cell the motion points away from (the rotated layer's (0, 0)).
+  bool corner_leak() const { return compat; }
   // §2.3: rel = +2π·o/X, right for panoramas whose columns run counter-clockwise; the project's
   // panoramas (the renderer's, like camera images) run clockwise, for which the fix is rel = −2π·o/X.
   bool ccw_panorama_heading() const { return compat; }

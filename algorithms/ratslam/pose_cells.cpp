@@ -389,7 +389,7 @@ void PoseCellNetwork::attractor(ThreadPool* pool) {
   });
 }
 
-void PoseCellNetwork::translate_layer(float* layer, float* tmp, double di, double dj) const {
+void PoseCellNetwork::translate_layer(float* layer, float* tmp, double di, double dj, int corner) const {
   const int N = p_.dim_xy;
   const std::size_t L = std::size_t(N) * N;
   const int si = di >= 0 ? 1 : -1, sj = dj >= 0 ? 1 : -1;
@@ -408,6 +408,23 @@ void PoseCellNetwork::translate_layer(float* layer, float* tmp, double di, doubl
     const std::size_t j0 = std::size_t(j) * N, j1 = std::size_t(wrap(j - sj, N)) * N;  // rows j and j − sj
     bilinear_row(layer + j0, tmp + j0, shifted + j0, tmp + j1, shifted + j1, w00, w10, w01, w11, N);
   }
+  if (corner >= 0) {
+    // The reference's fold-back never adds the overflow cells [N+1][1] and [1][N+1] of the rotated
+    // layer to its cell (0, 0): the two one-axis moves into the corner are lost (§8.7). The same
+    // expression as the rows' with those two weights zero (the OpenCL kernel's, bit for bit).
+    const int i = corner % N, j = corner / N;
+    const std::size_t j0 = std::size_t(j) * N, j1 = std::size_t(wrap(j - sj, N)) * N;
+    const float z = 0;
+    layer[j0 + i] = w00 * tmp[j0 + i] + z * shifted[j0 + i] + z * tmp[j1 + i] + w11 * shifted[j1 + i];
+  }
+}
+
+// The corner of a layer turned by q quarter turns (§3.4 step 5): the cell the motion wraps into
+// along both axes, (0, 0) of the rotated layer: i = 0 when the motion's i axis is positive (q 0, 1),
+// j = 0 when its j axis is (q 0, 3). Fixed by q, also when one of the two shifts is zero.
+int leak_corner(int q, int N) {
+  const int i = (q == 0 || q == 1) ? 0 : N - 1, j = (q == 0 || q == 3) ? 0 : N - 1;
+  return j * N + i;
 }
 
 void PoseCellNetwork::translate(double v, ThreadPool* pool) {
@@ -448,7 +465,8 @@ void PoseCellNetwork::translate(double v, ThreadPool* pool) {
       default: di = -a, dj = b; break;
     }
     float* tmp = scratch(2 * L);
-    for (int s = 0; s < steps; ++s) translate_layer(layer, tmp, di, dj);
+    const int corner = b_.corner_leak() ? leak_corner(q, N) : -1;
+    for (int s = 0; s < steps; ++s) translate_layer(layer, tmp, di, dj, corner);
   });
 }
 

@@ -59,6 +59,10 @@ class ViewCells {
   double vt_delta_pc_th_ = 0;  // never set before the first injection (the reference leaves it uninitialised)
 };
 
+// §8.7: the cell (j·N + i) of an N×N layer whose one-axis wrap contributions the reference drops,
+// for a layer turned by q quarter turns in step 5 (the rotated layer's (0, 0)).
+int leak_corner(int q, int N);
+
 class PoseCellNetwork {
  public:
   PoseCellNetwork(const PoseCellParams& p, Behaviour b);
@@ -87,7 +91,9 @@ class PoseCellNetwork {
   void for_layers(ThreadPool* pool, const std::function<void(int)>& fn);
   // Circular 1-D convolutions of one layer along x then y (in → out), skipping zero rows.
   void conv_xy(const float* in, float* out, const std::vector<float>& w, float* rowtmp) const;
-  void translate_layer(float* layer, float* tmp, double di, double dj) const;
+  // corner: the cell index (j·N + i) whose one-axis wrap contributions are dropped (§8.7, compat),
+  // or −1 for none.
+  void translate_layer(float* layer, float* tmp, double di, double dj, int corner = -1) const;
 
   PoseCellParams p_;
   Behaviour b_;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 #include <numeric>
+#include <vector>
 
 #include "algorithms/ratslam/pose_cells.hpp"
 #include "harness/units/thread_pool.hpp"
@@ -90,6 +91,52 @@ TEST(RatslamPoseCells, FastMotionSubStepsUnlessCompat) {
   }
   EXPECT_NEAR(moved[0], 1.5, 0.1);
   EXPECT_LT(moved[1], 1.45);
+}
+
+// §8.7 (FB3 step 5): the reference's wrap drops the two one-axis moves into the corner cell of the
+// rotated layer. Activity placed on the two cells that move into that corner across one edge:
+// the fixed behaviour keeps every bit of it, compat loses exactly w10 × one + w01 × the other, and
+// every other cell is the same in both.
+TEST(RatslamPoseCells, CompatLosesTheTwoCornerTermsOfTheWrap) {
+  const PoseCellParams p = nc();
+  const int N = p.dim_xy;
+  const double v = 0.6;
+  for (int k : {4, 13, 22, 31}) {  // 40°, 130°, 220°, 310°: one layer per quarter turn q
+    SCOPED_TRACE("layer " + std::to_string(k));
+    const double phi = k * 2 * kPi / 36;
+    const int q = int(std::floor(2 * phi / kPi)) & 3;
+    ASSERT_EQ(q, (k * 10) / 90);
+    // The motion's sign along i and j in this quadrant (di, dj = v·(sin φ, cos φ)).
+    const int si = std::sin(phi) > 0 ? 1 : -1, sj = std::cos(phi) > 0 ? 1 : -1;
+    const int ci = si > 0 ? 0 : N - 1, cj = sj > 0 ? 0 : N - 1;  // the corner the motion wraps into
+    EXPECT_EQ(leak_corner(q, N), cj * N + ci);
+    const int ai = si > 0 ? N - 1 : 0;  // moves along i across the edge into the corner
+    const int aj = sj > 0 ? N - 1 : 0;  // moves along j across the edge into the corner
+    std::vector<float> out[2];
+    double sums[2];
+    for (int compat = 0; compat < 2; ++compat) {
+      PoseCellNetwork net(p, Behaviour{compat == 1});
+      std::fill(net.activity().begin(), net.activity().end(), 0.0f);
+      net.activity()[net.index(ai, cj, k)] = 0.5f;
+      net.activity()[net.index(ci, aj, k)] = 0.5f;
+      net.translate(v, nullptr);
+      out[compat] = net.activity();
+      sums[compat] = total(net);
+    }
+    const double wa = std::fabs(v * std::sin(phi)), wb = std::fabs(v * std::cos(phi));
+    const double w10 = wa * (1 - wb), w01 = (1 - wa) * wb;
+    EXPECT_NEAR(sums[0], 1.0, 1e-6);
+    EXPECT_NEAR(sums[0] - sums[1], 0.5 * w10 + 0.5 * w01, 1e-6);
+    EXPECT_GT(sums[0] - sums[1], 0.1);  // not negligible: the whole one-axis share of two cells
+    PoseCellNetwork probe(p, Behaviour{});
+    int differ = 0;
+    for (std::size_t c = 0; c < out[0].size(); ++c)
+      if (out[0][c] != out[1][c]) {
+        ++differ;
+        EXPECT_EQ(c, probe.index(ci, cj, k));
+      }
+    EXPECT_EQ(differ, 1);
+  }
 }
 
 TEST(RatslamPoseCells, PoolGivesIdenticalActivity) {

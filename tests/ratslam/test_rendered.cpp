@@ -144,5 +144,32 @@ TEST(RatslamRendered, ThreeRenderedLapsThroughOpenDataset) {
   fs::remove_all(dir);
 }
 
+// --compat openratslam against the reference core (issue 18): OpenRatSLAM's own three core classes,
+// driven with the New College preset on `adequa dataset synth --kind panoramic --frames 3000 --laps 3
+// --seed 1`, end with 310 templates, 311 experiences, 311 links and 1 loop closure, experience 310
+// created at frame 999 (the reference run is the issue's; it is not built here). Compat without the
+// path-integration corner leak (§8.7) closed a loop to experience 0 there instead (310 experiences).
+TEST(RatslamRendered, CompatGivesTheReferenceExperienceSequence) {
+  const fs::path dir = fs::temp_directory_path() / ("ratslam_reference_world_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  sw::SynthOptions o;  // the command's defaults
+  o.kind = sw::RigKind::Panoramic;
+  o.seed = 1;
+  o.laps = 3;
+  o.frames = 3000;
+  o.progress = false;
+  sw::generate_dataset(o, dir);
+  std::shared_ptr<const Dataset> ds = open_dataset(dir.string());
+  ASSERT_EQ(ds->size(), 3000u);
+  testing::RunOutput r = testing::run_ratslam(ds, "new_college", "openratslam", "cpu");
+  EXPECT_EQ(r.summary["templates"].get<int>(), 310);
+  EXPECT_EQ(r.summary["experiences"].get<int>(), 311);
+  EXPECT_EQ(r.summary["links"].get<int>(), 311);
+  EXPECT_EQ(r.summary["loop_closures"].get<int>(), 1);
+  ASSERT_GT(r.record.nodes.size(), 310u);
+  EXPECT_EQ(r.record.nodes[310].frame, 999);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace adequa::ratslam

@@ -248,7 +248,7 @@ TranslationPlan plan_translation(const PoseCellParams& p, Behaviour b, double v)
   plan.steps = steps;
   const double vs = vc / steps;
   plan.weights.resize(std::size_t(NT) * 4);
-  plan.shifts.resize(std::size_t(NT) * 2);
+  plan.shifts.resize(std::size_t(NT) * 3);
   for (int k = 0; k < NT; ++k) {
     double phi = k * (2 * kPi / NT) + extra;
     if (phi >= 2 * kPi) phi -= 2 * kPi;
@@ -268,8 +268,9 @@ TranslationPlan plan_translation(const PoseCellParams& p, Behaviour b, double v)
     w[1] = float(wa * (1 - wb));
     w[2] = float((1 - wa) * wb);
     w[3] = float(wa * wb);
-    plan.shifts[std::size_t(2 * k)] = di >= 0 ? 1 : -1;
-    plan.shifts[std::size_t(2 * k + 1)] = dj >= 0 ? 1 : -1;
+    plan.shifts[std::size_t(3 * k)] = di >= 0 ? 1 : -1;
+    plan.shifts[std::size_t(3 * k + 1)] = dj >= 0 ? 1 : -1;
+    plan.shifts[std::size_t(3 * k + 2)] = b.corner_leak() ? leak_corner(q, p.dim_xy) : -1;
   }
   return plan;
 }
@@ -291,7 +292,7 @@ PoseCellsDevice::PoseCellsDevice(OpenClUnit& u, const PoseCellParams& p, Behavio
   inv_.reserve(u, 4);
   stats_.reserve(u, 25 * 8);
   tw_.reserve(u, std::size_t(p.dim_th) * 16);
-  ts_.reserve(u, std::size_t(p.dim_th) * 8);
+  ts_.reserve(u, std::size_t(p.dim_th) * 12);
   centre_ = ref.centre();
 }
 

@@ -134,7 +134,7 @@ class ViewCellsDevice {
 struct TranslationPlan {
   int steps = 0;
   std::vector<float> weights;  // 4 per layer
-  std::vector<int> shifts;     // 2 per layer
+  std::vector<int> shifts;     // 3 per layer: si, sj, and the cell whose one-axis wrap terms are dropped (§8.7, compat; −1 for none)
 };
 TranslationPlan plan_translation(const PoseCellParams& p, Behaviour b, double v);
 

@@ -397,13 +397,13 @@ KERNEL void pc_scale(GLOBAL float* P, GLOBAL const float* inv) {
   if (c < CELLS) P[c] *= inv[0];
 }
 /* Step 5: bilinear shift of each layer (one group per layer) by its own (si, sj) and weights
-   (w00, w10, w01, w11), `steps` times; tmp is a same-size scratch. */
+   (w00, w10, w01, w11), `steps` times; tmp is a same-size scratch; ts holds (si, sj, corner). */
 KERNEL void pc_translate(GLOBAL float* P, GLOBAL float* tmp, GLOBAL const float* tw, GLOBAL const int* ts, int steps) {
   const int k = GROUP;
   GLOBAL float* layer = P + k * L;
   GLOBAL float* t = tmp + k * L;
   const float w00 = tw[4 * k], w10 = tw[4 * k + 1], w01 = tw[4 * k + 2], w11 = tw[4 * k + 3];
-  const int si = ts[2 * k], sj = ts[2 * k + 1];
+  const int si = ts[3 * k], sj = ts[3 * k + 1], corner = ts[3 * k + 2];
   for (int s = 0; s < steps; ++s) {
     for (int c = LID; c < L; c += LSIZE) t[c] = layer[c];
     SYNC();
@@ -411,7 +411,9 @@ KERNEL void pc_translate(GLOBAL float* P, GLOBAL float* tmp, GLOBAL const float*
       const int i = c % N, j = c / N, ii = wrapi(i - si, N);
       GLOBAL const float* r0 = t + j * N;
       GLOBAL const float* r1 = t + wrapi(j - sj, N) * N;
-      layer[c] = w00 * r0[i] + w10 * r0[ii] + w01 * r1[i] + w11 * r1[ii];
+      /* compat (§8.7): the corner cell loses its two one-axis wrap terms, as in the reference */
+      const float a10 = c == corner ? 0.0f : w10, a01 = c == corner ? 0.0f : w01;
+      layer[c] = w00 * r0[i] + a10 * r0[ii] + a01 * r1[i] + w11 * r1[ii];
     }
     SYNC();
   }

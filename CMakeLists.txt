@@ -130,6 +130,8 @@ target_link_libraries(adequa_partitioner INTERFACE adequa_callgrind adequa_cost 
 # harness/report — the paper's tables, figures and the reproduce pipeline, from run records and
 # profiles; it runs algorithms only through the registry, by name, so it knows nothing of SLAM.
 adequa_folder_library(adequa_report harness/report adequa_exec adequa_data adequa_eval adequa_partitioner)
+# harness/sweep — grids of jobs run here or as Slurm job arrays, merged back (issue 19)
+adequa_folder_library(adequa_sweep harness/sweep adequa_report adequa_synth)
 
 # the command: every harness/cli/*.cpp registers its own subcommands
 file(GLOB ADEQUA_CLI_SRCS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/harness/cli/*.cpp)
@@ -139,7 +141,7 @@ if(ADEQUA_FOUNDATION_ONLY)
   target_link_libraries(adequa PRIVATE adequa_exec adequa_synth CLI11::CLI11)
 else()
   add_executable(adequa ${ADEQUA_CLI_SRCS})
-  target_link_libraries(adequa PRIVATE adequa_harness adequa_algorithms adequa_partitioner adequa_report CLI11::CLI11)
+  target_link_libraries(adequa PRIVATE adequa_harness adequa_algorithms adequa_partitioner adequa_report adequa_sweep CLI11::CLI11)
 endif()
 if(VALGRIND_INCLUDE_DIR)
   target_include_directories(adequa PRIVATE ${VALGRIND_INCLUDE_DIR})

@@ -44,6 +44,18 @@ std::string text_of(const json& v) {
   return v.dump();
 }
 
+// A JSON string literal; the plain case (no quote, backslash or control character) without nlohmann.
+std::string quoted(const std::string& s) {
+  for (char c : s)
+    if (c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20) return json(s).dump();
+  std::string r;
+  r.reserve(s.size() + 2);
+  r += '"';
+  r += s;
+  r += '"';
+  return r;
+}
+
 std::string num(double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : ""; }
 
 // The job's constant part of a row: job id and axes and protocol, as CSV and as JSON text.
@@ -64,7 +76,7 @@ Prefix prefix_of(const json& rec) {
   Prefix x;
   for (const auto& c : cells) {
     x.csv += csv_field(c) + ",";
-    x.json += json(c).dump() + ",";
+    x.json += quoted(c) + ",";
   }
   return x;
 }
@@ -79,13 +91,15 @@ struct Sink {
     if (force || csv.size() > (4u << 20)) csv_file.write(csv), csv.clear();
     if (force || js.size() > (4u << 20)) js_file.write(js), js.clear();
   }
-  void row(const Prefix& p, const std::string& block, const std::string& unit, const std::string& stat, double v) {
+  // One row; block and unit come as {CSV field, JSON string} pairs made once per block.
+  void row(const Prefix& p, const std::pair<std::string, std::string>& block, const std::pair<std::string, std::string>& unit,
+           const std::string& stat, double v) {
     if (!std::isfinite(v)) return;
     std::string n = num(v);
     csv += p.csv;
-    csv += csv_field(block);
+    csv += block.first;
     csv += ',';
-    csv += csv_field(unit);
+    csv += unit.first;
     csv += ',';
     csv += stat;
     csv += ',';
@@ -93,12 +107,12 @@ struct Sink {
     csv += '\n';
     js += rows ? ",\n[" : "[";
     js += p.json;
-    js += json(block).dump();
+    js += block.second;
     js += ',';
-    js += json(unit).dump();
-    js += ',';
-    js += json(stat).dump();
-    js += ',';
+    js += unit.second;
+    js += ",\"";
+    js += stat;
+    js += "\",";
     js += n;
     js += ']';
     ++rows;
@@ -106,10 +120,14 @@ struct Sink {
   }
 };
 
+std::pair<std::string, std::string> cell(const std::string& s) { return {csv_field(s), quoted(s)}; }
+
+// Statistic names are plain words (n, mean, p95, Ir...): written unquoted in CSV and quoted as is in JSON.
 void stat_rows(Sink& s, const Prefix& p, const std::string& block, const std::string& unit, const std::string& prefix, const json& st) {
   if (!st.is_object()) return;
+  const auto b = cell(block), u = cell(unit);
   for (auto it = st.begin(); it != st.end(); ++it)
-    if (it.value().is_number()) s.row(p, block, unit, prefix + it.key(), it.value().get<double>());
+    if (it.value().is_number()) s.row(p, b, u, prefix + it.key(), it.value().get<double>());
 }
 
 // The mean frame time of a complete job (ms), NaN for callgrind jobs.
@@ -183,11 +201,11 @@ CollectResult collect(const Sweep& s, const CollectOptions& o) {
     if (st.contains("profile"))  // callgrind jobs: events per block
       for (auto it = st["profile"].begin(); it != st["profile"].end(); ++it) {
         if (it.value().contains("events")) stat_rows(sink, p, it.key(), "callgrind", "", it.value()["events"]);
-        if (it.value().contains("calls")) sink.row(p, it.key(), "callgrind", "calls", it.value()["calls"].get<double>());
+        if (it.value().contains("calls")) sink.row(p, cell(it.key()), cell("callgrind"), "calls", it.value()["calls"].get<double>());
         if (it.value().contains("time_ms")) {
           for (auto t = it.value()["time_ms"].begin(); t != it.value()["time_ms"].end(); ++t) {
-            if (t.value().is_object()) sink.row(p, it.key(), t.key(), "estimated_ms", t.value().value("mean", std::nan("")));
-            else if (t.value().is_number()) sink.row(p, it.key(), t.key(), "estimated_ms", t.value().get<double>());
+            if (t.value().is_object()) sink.row(p, cell(it.key()), cell(t.key()), "estimated_ms", t.value().value("mean", std::nan("")));
+            else if (t.value().is_number()) sink.row(p, cell(it.key()), cell(t.key()), "estimated_ms", t.value().get<double>());
           }
         }
       }
@@ -253,7 +271,7 @@ CollectResult collect(const Sweep& s, const CollectOptions& o) {
   }
 
   // Plots: per axis with more than one value, the mean frame time per value, one series per algorithm.
-  json figures = json::array();
+  json figures = json::array(), skipped_figures = json::object();
   if (o.plots) {
     for (const char* axis : {"preset", "extractor", "dataset", "mapping", "platform", "algorithm"}) {
       std::map<std::string, std::map<std::string, std::vector<double>>> series;  // algorithm -> value -> frame means
@@ -266,6 +284,10 @@ CollectResult collect(const Sweep& s, const CollectOptions& o) {
         series[std::string(axis) == "algorithm" ? "all" : rec["axes"].value("algorithm", "")][val].push_back(fm);
       }
       if (values.size() < 2) continue;
+      if (values.size() > 40) {  // a bar per value stops being readable (and matplotlib takes minutes on 10 000)
+        skipped_figures[axis] = fmt::format("{} values: too many for a bar chart (the data is in results.csv)", values.size());
+        continue;
+      }
       json data = {{"axis", axis}, {"title", fmt::format("{}: mean frame time by {}", s.name, axis)}, {"series", series}};
       ensure_writable_dir(dir / "figures");
       fs::path png = dir / "figures" / fmt::format("by-{}.png", axis);
@@ -277,7 +299,7 @@ CollectResult collect(const Sweep& s, const CollectOptions& o) {
   json summary = {{"format", "adequa.sweep-collect/1"}, {"sweep", s.name}, {"file", s.file.string()}, {"out", s.out.string()},
                   {"jobs", s.jobs.size()}, {"complete", r.complete}, {"failed", failed}, {"missing", missing}, {"rows", r.rows},
                   {"results", {(dir / "results.csv").string(), (dir / "results.json").string()}}, {"mappings", groups},
-                  {"figures", figures}};
+                  {"figures", figures}, {"figures_skipped", skipped_figures}};
   write_file_atomic(dir / "collect.json", dump_pretty(summary));
   r.summary = summary;
   return r;

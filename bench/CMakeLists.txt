@@ -19,3 +19,7 @@ if(ADEQUA_TESTS)
            COMMAND hoofr_worlds --quick --check --out ${PROJECT_BINARY_DIR}/hoofr-worlds-quick)
   set_tests_properties(HoofrWorlds.QuickBenchmarkMeetsTheTargets PROPERTIES LABELS hoofr TIMEOUT 2400)
 endif()
+
+# The sweep at scale (issue 19): plan and collect time of a 10 000-job grid (a plain program).
+add_executable(sweep_scale ${CMAKE_CURRENT_SOURCE_DIR}/sweep_scale.cpp)
+target_link_libraries(sweep_scale PRIVATE adequa_sweep CLI11::CLI11)

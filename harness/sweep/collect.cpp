@@ -9,12 +9,17 @@
 
 #include <fmt/format.h>
 
+#include "harness/model/mapping.hpp"
+#include "harness/model/platform.hpp"
+#include "harness/model/profile.hpp"
 #include "harness/report/validate.hpp"
 #include "harness/sweep/internal.hpp"
 #include "harness/sweep/sweep.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 #include "harness/util/plot.hpp"
+#include "partitioner/cost/problem.hpp"
+#include "partitioner/solve/solver.hpp"
 
 namespace adequa::sweep {
 namespace fs = std::filesystem;
@@ -137,6 +142,110 @@ double frame_mean(const json& rec) {
   return st["frame_ms"].value("mean", std::nan(""));
 }
 
+
+bool is_mode(const json& mapping) { return mapping == "cpu" || mapping == "multicore" || mapping == "accel"; }
+
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// The validation of one group of jobs that differ only by mapping (validate.hpp's claim, on the
+// sweep's results): the model fitted on the group's single-kind jobs (modes cpu, multicore, accel:
+// per block and unit kind the mean time per invocation, the first job measuring a kind wins),
+// every job's mapping predicted on it and compared with its measured frame time, the
+// partitioner's choice on the fitted profile and its regret. Null when the group has no
+// single-kind job.
+json validate_group(const std::vector<const json*>& v, const fs::path& out) {
+  std::vector<const json*> fit;
+  for (const char* mode : {"cpu", "multicore", "accel"})
+    for (const json* x : v)
+      if ((*x)["axes"]["mapping"] == mode) fit.push_back(x);
+  if (fit.empty()) return json();
+  json res = {{"fit", json::array()}, {"source", "per block and unit kind the mean time per invocation of the group's single-kind jobs (the first job measuring a kind wins)"}};
+  try {
+    Profile prof;
+    for (const json* x : fit) {
+      res["fit"].push_back((*x)["id"]);
+      const json& blocks = (*x)["blocks"];
+      const double frames = (*x).value("frames_measured", 0.0);
+      for (auto it = blocks.begin(); it != blocks.end(); ++it) {
+        BlockProfile& b = prof.blocks[it.key()];
+        b.group = it.value().value("group", "");
+        const std::string kind = it.value().value("kind", "");
+        if (kind.empty() || b.time_ms.count(kind)) continue;
+        const json& t = it.value()["time_ms"];
+        TimeEstimate e;
+        e.mean = t.value("mean", 0.0);
+        e.std = t.value("std", 0.0);
+        e.n = t.value("n", std::size_t(0));
+        if (t.contains("median")) e.detail["median"] = t["median"];
+        b.time_ms[kind] = e;
+        if (frames > 0) b.activation = std::min(1.0, double(e.n) / frames);
+      }
+    }
+    const json& first = *v.front();
+    Graph g = Graph::load((out / "jobs" / first["id"].get<std::string>() / "graph.json").string());
+    Platform plat = Platform::load(first["platform"].get<std::string>());
+    partition::BuildOptions bo;
+    bo.split = false;
+    bo.profile_where = "the fitted profile";
+    partition::Problem prob = partition::build_problem(g, prof, plat, bo);
+    partition::Options po;
+    po.model = partition::parse_model(first.value("model", "sync"));
+    po.objective = partition::Objective::Latency;
+    std::vector<double> pa, ma, po_, mo;
+    double best = std::nan("");
+    std::string best_id;
+    json per = json::object();
+    for (const json* x : v) {
+      const double measured = (*x)["frame_mean"].get<double>();
+      if (!(measured >= best)) best = measured, best_id = (*x)["id"];
+      double predicted = std::nan("");
+      try {
+        Mapping m;
+        m.assignment = (*x)["assignment"].get<std::map<std::string, std::string>>();
+        partition::Summary sm;
+        sm.solver = "given";
+        sm.assignment = partition::assignment_from(prob, m, (*x)["id"].get<std::string>());
+        partition::finish_summary(prob, po, sm);
+        predicted = sm.eval.latency_ms;
+      } catch (const std::exception& e) {
+        per[(*x)["id"].get<std::string>()] = {{"predict_error", e.what()}};
+        continue;
+      }
+      const bool in_sample = std::find(fit.begin(), fit.end(), x) != fit.end();
+      per[(*x)["id"].get<std::string>()] = {{"predicted_ms", predicted}, {"measured_ms", measured}, {"in_sample", in_sample},
+                                              {"error_pct", finite_or_null((predicted - measured) / measured * 100)}};
+      pa.push_back(predicted), ma.push_back(measured);
+      if (!in_sample) po_.push_back(predicted), mo.push_back(measured);
+    }
+    auto metrics = [](const std::vector<double>& p, const std::vector<double>& m) {
+      return json{{"n", p.size()}, {"mape_pct", finite_or_null(report::mape_pct(p, m))}, {"spearman", finite_or_null(report::spearman_rho(p, m))},
+                  {"kendall_tau_b", finite_or_null(report::kendall_tau_b(p, m))}};
+    };
+    res["jobs"] = per;
+    res["metrics"] = {{"all", metrics(pa, ma)}, {"out_of_sample", metrics(po_, mo)}};
+    res["best"] = best_id;
+    try {
+      po.solver = partition::auto_solver(prob, po);
+      partition::Summary sum = partition::solve(prob, po);
+      Mapping choice = partition::to_mapping(prob, sum);
+      json pj = {{"solver", po.solver}, {"predicted_ms", sum.eval.latency_ms}, {"assignment", choice.assignment}, {"job", nullptr}};
+      for (const json* x : v)
+        if ((*x)["assignment"] == json(choice.assignment)) {
+          pj["job"] = (*x)["id"];
+          pj["measured_ms"] = (*x)["frame_mean"];
+          pj["regret"] = finite_or_null(report::regret((*x)["frame_mean"].get<double>(), best));
+        }
+      if (pj["job"].is_null()) pj["note"] = "the partitioner's choice is not among the sweep's mappings: no measured time";
+      res["partitioner"] = pj;
+    } catch (const std::exception& e) {
+      res["partitioner"] = {{"error", e.what()}};
+    }
+  } catch (const std::exception& e) {
+    res["error"] = e.what();
+  }
+  return res;
+}
+
 }  // namespace
 
 CollectResult collect(const Sweep& s, const CollectOptions& o) {
@@ -213,7 +322,14 @@ CollectResult collect(const Sweep& s, const CollectOptions& o) {
                       {"wall_s", rec.value("wall_s", 0.0)}, {"outputs_hash", rec["outputs"].value("hash", "")},
                       {"outputs", rec["outputs"].value("summary", json::object())}, {"runs_complete", st.value("runs_complete", 0)}};
     if (o.validate || o.plots) {
-      json small = {{"id", j.id}, {"axes", j.axes}, {"frame_mean", frame_mean(rec)}};
+      const bool span = j.spec["protocol"].value("model", "sync") == "async";
+      json small = {{"id", j.id}, {"axes", j.axes}, {"frame_mean", span && st.contains("frame_span_ms") ? st["frame_span_ms"].value("mean", std::nan("")) : frame_mean(rec)},
+                    {"assignment", j.spec["mapping"]["assignment"]}, {"platform", j.spec["platform"]},
+                    {"model", j.spec["protocol"].value("model", "sync")}};
+      if (is_mode(j.axes["mapping"]) && st.contains("blocks")) {
+        small["blocks"] = st["blocks"];
+        small["frames_measured"] = double(st.value("runs_complete", 0)) * st.value("frames_run", 0.0);
+      }
       records.push_back(small);
     }
   }
@@ -244,6 +360,8 @@ CollectResult collect(const Sweep& s, const CollectOptions& o) {
         g["mappings"].push_back({{"mapping", (*x)["axes"]["mapping"]}, {"job", (*x)["id"]}, {"frame_mean_ms", (*x)["frame_mean"]},
                                  {"vs_best", report::regret((*x)["frame_mean"].get<double>(), best)}});
       g["best"] = (*v.front())["axes"]["mapping"];
+      json val = validate_group(v, s.out);
+      if (!val.is_null()) g["validation"] = val;
       for (const json* x : v)
         if ((*x)["axes"]["mapping"] == "partitioner") g["partitioner_regret"] = report::regret((*x)["frame_mean"].get<double>(), best);
       groups.push_back(g);
@@ -258,11 +376,38 @@ CollectResult collect(const Sweep& s, const CollectOptions& o) {
           std::string t = text_of(it.value());
           if (!t.empty() && t != "false") title += (title.empty() ? "" : ", ") + it.key() + " " + t;
         }
-        md += "## " + title + "\n\n| rank | mapping | frame ms | vs best | job |\n|---:|---|---:|---:|---|\n";
+        const json val = g.value("validation", json());
+        md += "## " + title + "\n\n| rank | mapping | frame ms | vs best | predicted ms | error % | job |\n|---:|---|---:|---:|---:|---:|---|\n";
         int rank = 0;
-        for (const auto& m : g["mappings"])
-          md += fmt::format("| {} | `{}` | {:.4f} | {:+.1f} % | `{}` |\n", ++rank, m["mapping"].get<std::string>(), m["frame_mean_ms"].get<double>(),
-                            m["vs_best"].get<double>() * 100, m["job"].get<std::string>());
+        for (const auto& m : g["mappings"]) {
+          std::string pred = "", err = "";
+          if (val.is_object() && val.contains("jobs") && val["jobs"].contains(m["job"].get<std::string>())) {
+            const json& pj = val["jobs"][m["job"].get<std::string>()];
+            if (pj.contains("predicted_ms")) pred = fmt::format("{:.4f}", pj["predicted_ms"].get<double>());
+            if (pj.contains("error_pct") && pj["error_pct"].is_number())
+              err = fmt::format("{:+.1f}{}", pj["error_pct"].get<double>(), pj.value("in_sample", false) ? " (in sample)" : "");
+          }
+          md += fmt::format("| {} | `{}` | {:.4f} | {:+.1f} % | {} | {} | `{}` |\n", ++rank, m["mapping"].get<std::string>(), m["frame_mean_ms"].get<double>(),
+                            m["vs_best"].get<double>() * 100, pred, err, m["job"].get<std::string>());
+        }
+        if (val.is_object() && val.contains("metrics")) {
+          auto f = [](const json& x) { return x.is_number() ? fmt::format("{:.3f}", x.get<double>()) : std::string("n/a"); };
+          for (const char* k : {"all", "out_of_sample"}) {
+            const json& mm = val["metrics"][k];
+            md += fmt::format("\n{}: n {}, MAPE {} %, Spearman {}, Kendall tau-b {}.", std::string(k) == "all" ? "All mappings" : "Out of sample",
+                              mm.value("n", 0), f(mm["mape_pct"]), f(mm["spearman"]), f(mm["kendall_tau_b"]));
+          }
+          md += " The model was fitted on the single-kind jobs (in sample), as `adequa validate` does.\n";
+          if (val.contains("partitioner") && val["partitioner"].contains("job")) {
+            const json& pp = val["partitioner"];
+            md += pp["job"].is_null() ? "The partitioner's choice (" + pp.value("solver", "") + ") is not among the sweep's mappings.\n"
+                                      : fmt::format("The partitioner's choice ({}, job `{}`): predicted {:.4f} ms, regret {}.\n", pp.value("solver", ""),
+                                                    pp["job"].get<std::string>(), pp["predicted_ms"].get<double>(),
+                                                    pp["regret"].is_number() ? fmt::format("{:.2f} %", pp["regret"].get<double>() * 100) : "n/a");
+          }
+        } else if (val.is_object() && val.contains("error")) {
+          md += "\nNo prediction: " + val["error"].get<std::string>() + "\n";
+        }
         if (g.contains("partitioner_regret")) md += fmt::format("\nThe partitioner's regret: {:.2f} %.\n", g["partitioner_regret"].get<double>() * 100);
         md += "\n";
       }

@@ -169,6 +169,7 @@ int run_job(const fs::path& out, const Job& job, bool log) {
       for (auto it = s.begin(); it != s.end(); ++it)
         if (!kSessionKeys.count(it.key()) && it.key().rfind("last_run_", 0) != 0) outputs[it.key()] = it.value();
       stats["runs_complete"] = s.value("runs_complete", 0);
+      stats["frames_run"] = s.value("frames", std::int64_t(0));  // per run, after clamping to the dataset
     }
     json files = output_files(tmp);
     json record = {{"format", "adequa.sweep-job/1"},

@@ -56,8 +56,13 @@ std::string utc_now() {
 
 fs::path self_exe() {
   std::error_code ec;
-  fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path("adequa") : p;
+  std::string p = fs::read_symlink("/proc/self/exe", ec).string();
+  if (ec) return "adequa";
+  // A rebuilt binary replaces the file: the kernel then names the running one "PATH (deleted)";
+  // the tasks run the program now at PATH.
+  const std::string deleted = " (deleted)";
+  if (p.size() > deleted.size() && p.compare(p.size() - deleted.size(), deleted.size(), deleted) == 0) p.resize(p.size() - deleted.size());
+  return p;
 }
 
 std::vector<std::string> read_lines(const fs::path& p) {

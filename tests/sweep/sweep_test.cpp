@@ -181,7 +181,47 @@ TEST(SweepRun, RunsLocallyThenSkipsCompleteJobsAndCollects) {
     checksums[it.value()["axes"]["algorithm"].get<std::string>()].insert(it.value()["outputs"]["output_checksum"].dump());
   for (const auto& [alg, cs] : checksums) EXPECT_EQ(cs.size(), 1u) << alg;
   json summary = adequa::load_json_file(out / "collect" / "collect.json");
-  EXPECT_EQ(summary["mappings"].size(), 2u);  // one ranking per algorithm
+  ASSERT_EQ(summary["mappings"].size(), 2u);  // one ranking per algorithm
+  for (const auto& g : summary["mappings"]) {
+    ASSERT_TRUE(g.contains("validation")) << g.dump();
+    EXPECT_EQ(g["validation"]["metrics"]["all"]["n"], 2) << g.dump();          // both predicted
+    EXPECT_EQ(g["validation"]["metrics"]["out_of_sample"]["n"], 0) << g.dump();  // both fitted on
+  }
+}
+
+TEST(SweepCollect, ValidatesEveryMappingOutOfSample) {
+  fs::path d = tmp("validate");
+  synth_sweep(d);
+  // Two blocks of known cost, each on cpu0 or pool0: 4 mappings, 2 of them single-kind (the fit).
+  fs::path s = write(d / "v.json", R"({"format": "adequa.sweep/1", "name": "v", "algorithms": [{"graph": "g.json"}],
+    "mappings": {"modes": ["cpu", "multicore"], "all": true}, "protocol": {"runs": 2, "frames": 10, "warmup": 1}})");
+  fs::path out = d / "out";
+  Result r = run_adequa("sweep run " + s.string() + " --out " + out.string(), d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  Result c = run_adequa("sweep collect " + s.string() + " --out " + out.string() + " --no-plots", d);
+  ASSERT_EQ(c.code, 0) << c.err;
+  json summary = adequa::load_json_file(out / "collect" / "collect.json");
+  ASSERT_EQ(summary["mappings"].size(), 1u);
+  const json& g = summary["mappings"][0];
+  ASSERT_EQ(g["mappings"].size(), 4u) << g.dump();
+  const json& v = g["validation"];
+  ASSERT_FALSE(v.contains("error")) << v.dump();
+  EXPECT_EQ(v["fit"].size(), 2u);
+  EXPECT_EQ(v["metrics"]["all"]["n"], 4);
+  EXPECT_EQ(v["metrics"]["out_of_sample"]["n"], 2);
+  // In sample the model is fitted on the job's own blocks, and a sync frame is the sum of its
+  // blocks: the prediction equals the measurement. Out of sample it is a prediction (no absolute
+  // check: this machine may be loaded).
+  for (auto it = v["jobs"].begin(); it != v["jobs"].end(); ++it) {
+    const json& j = it.value();
+    ASSERT_TRUE(j.contains("predicted_ms")) << it.key() << j.dump();
+    EXPECT_GT(j["predicted_ms"].get<double>(), 0.0);
+    if (j["in_sample"].get<bool>()) EXPECT_NEAR(j["predicted_ms"].get<double>(), j["measured_ms"].get<double>(), 1e-6 * j["measured_ms"].get<double>()) << it.key();
+  }
+  ASSERT_TRUE(v["partitioner"].contains("job"));
+  EXPECT_FALSE(v["partitioner"]["job"].is_null()) << v["partitioner"].dump();  // its choice is one of the 4
+  std::string md = adequa::read_text_file(out / "collect" / "mappings.md");
+  EXPECT_NE(md.find("Out of sample: n 2"), std::string::npos) << md;
 }
 
 TEST(SweepRun, AFailedJobIsReportedWithItsLogAndRetriedAlone) {

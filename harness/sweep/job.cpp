@@ -41,13 +41,13 @@ json output_files(const fs::path& dir) {
   std::error_code ec;
   for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
     const fs::path rel = fs::relative(it->path(), dir, ec);
-    const std::string first = rel.begin()->string();
-    if (first == "runs" || first.rfind("callgrind", 0) == 0) {
+    const std::string name = it->path().filename().string();
+    if (name == "runs" || name.rfind("callgrind", 0) == 0) {  // per-run records; callgrind's counts
       if (it->is_directory(ec)) it.disable_recursion_pending();
       continue;
     }
-    if (!it->is_regular_file(ec) || kTimingFiles.count(rel.generic_string())) continue;
-    if (rel.generic_string().rfind("table1.", 0) == 0) continue;
+    if (!it->is_regular_file(ec) || kTimingFiles.count(name)) continue;
+    if (name.rfind("table1.", 0) == 0 || (name.size() > 4 && name.compare(name.size() - 4, 4, ".log") == 0)) continue;
     files[rel.generic_string()] = file_hash(it->path());
   }
   return files;

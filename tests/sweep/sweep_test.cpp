@@ -216,7 +216,9 @@ TEST(SweepCollect, ValidatesEveryMappingOutOfSample) {
     const json& j = it.value();
     ASSERT_TRUE(j.contains("predicted_ms")) << it.key() << j.dump();
     EXPECT_GT(j["predicted_ms"].get<double>(), 0.0);
-    if (j["in_sample"].get<bool>()) EXPECT_NEAR(j["predicted_ms"].get<double>(), j["measured_ms"].get<double>(), 1e-6 * j["measured_ms"].get<double>()) << it.key();
+    if (j["in_sample"].get<bool>()) {
+      EXPECT_NEAR(j["predicted_ms"].get<double>(), j["measured_ms"].get<double>(), 1e-6 * j["measured_ms"].get<double>()) << it.key();
+    }
   }
   ASSERT_TRUE(v["partitioner"].contains("job"));
   EXPECT_FALSE(v["partitioner"]["job"].is_null()) << v["partitioner"].dump();  // its choice is one of the 4
@@ -339,6 +341,23 @@ TEST(SweepExamples, ThePlansOfTheExamplesExpand) {
     Result r = run_adequa("sweep plan " + f.string() + " --out " + (d / name).string(), d);
     ASSERT_EQ(r.code, 0) << name << ": " << r.err;
     EXPECT_GE(jobs_of(d / name).size(), 3u) << name;
+  }
+}
+
+// The three examples run and collect (several minutes: `scripts/test --slow`).
+TEST(SweepExamples, SlowTheExamplesRunAndCollect) {
+  fs::path d = tmp("examples_run");
+  for (const char* name : {"callgrind-profiles", "hoofr-worlds", "ratslam-validate"}) {
+    fs::path f = fs::path(ADEQUA_SOURCE_DIR) / "scenarios" / "sweeps" / (std::string(name) + ".json");
+    fs::path out = d / name;
+    Result r = run_adequa("sweep run " + f.string() + " -j 2 --out " + out.string(), d);
+    ASSERT_EQ(r.code, 0) << name << ": " << r.err;
+    Result c = run_adequa("sweep collect " + f.string() + " --out " + out.string() + " --json", d);
+    ASSERT_EQ(c.code, 0) << name << ": " << c.err;
+    json summary = json::parse(c.out);
+    EXPECT_EQ(summary["complete"], summary["jobs"]) << name;
+    EXPECT_GT(summary["rows"].get<int>(), 0) << name;
+    EXPECT_TRUE(summary["failed"].empty()) << name;
   }
 }
 

@@ -181,6 +181,8 @@ slurm_hosts = {b["jobs"][j]["host"] for j in b["jobs"]}
 print(f"same 8 jobs, {len(ca)} counts and outputs bit for bit; Slurm ran on {sorted(slurm_hosts)}")
 EOF
 grep -q "SLURM_ARRAY\|array_job" "$S/slurm/jobs/"*/job.json || fail "the Slurm results do not record their array job"
+renders=$(cat "$S/slurm/logs/"*.log | grep -c "rendering a panoramic dataset")
+[ "$renders" -eq 2 ] || fail "the two worlds were rendered $renders times by the Slurm tasks, expected once each"
 
 # ---- 2. a failing task is reported and re-submitted alone --------------------------------------
 say "a task made to fail"

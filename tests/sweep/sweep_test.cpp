@@ -249,6 +249,10 @@ TEST(SweepRun, AFailedJobIsReportedWithItsLogAndRetriedAlone) {
   Result dry = run_adequa("sweep submit " + s.string() + " --slurm --dry-run --out " + out.string(), d);
   ASSERT_EQ(dry.code, 0) << dry.err;
   EXPECT_NE(dry.out.find("#SBATCH --array=0-0\n"), std::string::npos) << dry.out;
+  // The plan estimates the job left from the three results of the same algorithm.
+  Result p = run_adequa("sweep plan " + s.string() + " --out " + out.string(), d);
+  EXPECT_NE(p.out.find("3 complete (skipped), 1 to run"), std::string::npos) << p.out;
+  EXPECT_NE(p.out.find("estimated time of the 1 jobs to run"), std::string::npos) << p.out;
   Result again = run_adequa("sweep run " + s.string() + " --out " + out.string(), d);
   ASSERT_EQ(again.code, 0) << again.err;
   EXPECT_NE(again.out.find("1 done, 0 failed, 3 complete before"), std::string::npos) << again.out;
@@ -296,6 +300,32 @@ TEST(SweepRun, AKilledJobLeavesNoResult) {
       EXPECT_EQ(temps, 1u);  // the SIGKILLed one's; SIGTERM removed its own
     }
   }
+}
+
+TEST(SweepRun, ADatasetFolderIsHashedAndAChangeAfterThePlanFailsTheJob) {
+  fs::path d = tmp("folder");
+  Result g = run_adequa("dataset synth --kind panoramic --frames 12 --seed 3 --out " + (d / "world").string(), d);
+  ASSERT_EQ(g.code, 0) << g.err;
+  fs::path s = write(d / "f.json", R"({"format": "adequa.sweep/1", "name": "f",
+    "algorithms": [{"algorithm": "ratslam", "preset": "new_college"}], "datasets": [{"folder": "world"}],
+    "mappings": {"modes": ["cpu"]}, "protocol": {"runs": 1, "frames": 6, "warmup": 1}})");
+  fs::path out = d / "out";
+  ASSERT_EQ(run_adequa("sweep plan " + s.string() + " --out " + out.string(), d).code, 0);
+  auto jobs = jobs_of(out);
+  ASSERT_EQ(jobs.size(), 1u);
+  EXPECT_EQ(jobs[0]["axes"]["dataset"], "world");
+  // The dataset changes between the plan and the task: the task refuses it.
+  write(d / "world" / "extra.txt", "changed");
+  Result t = run_adequa("sweep task " + s.string() + " --out " + out.string() + " --index 0", d);
+  EXPECT_EQ(t.code, 1) << t.err;
+  EXPECT_NE(adequa::read_text_file(out / "logs" / (jobs[0]["id"].get<std::string>() + ".log")).find("changed since the plan"), std::string::npos);
+  fs::remove(d / "world" / "extra.txt");
+  Result ok = run_adequa("sweep task " + s.string() + " --out " + out.string() + " --index 0", d);
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  json rec = adequa::load_json_file(out / "jobs" / jobs[0]["id"].get<std::string>() / "job.json");
+  EXPECT_EQ(rec["status"], "complete");
+  EXPECT_TRUE(rec["outputs"]["files"].contains("experience_map.json")) << rec["outputs"].dump();
+  EXPECT_FALSE(fs::exists(out / "failed" / (jobs[0]["id"].get<std::string>() + ".json")));
 }
 
 // ---- Slurm without Slurm ---------------------------------------------------------------------

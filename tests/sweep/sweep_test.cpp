@@ -130,6 +130,28 @@ TEST(SweepPlan, IdsAreContentHashesStableAcrossPlansAndFolders) {
   for (const auto& j : jobs_of(d / "o3")) EXPECT_FALSE(ids.count(j["id"].get<std::string>()));
 }
 
+TEST(SweepPlan, ThePartitionersMappingIsSolvedPerPlatform) {
+  fs::path d = tmp("partitioner");
+  synth_sweep(d);
+  // A on the pool is 3x faster, B on the cpu 2x: the partitioner splits them.
+  write(d / "p.profile.json", R"({"format": "adequa.profile/1", "blocks": {"A": {"time_ms": {"cpu": 0.3, "cpu_pool": 0.1}},
+    "B": {"time_ms": {"cpu": 0.2, "cpu_pool": 0.4}}}})");
+  fs::path s = write(d / "p.json", R"({"format": "adequa.sweep/1", "name": "p", "algorithms": [{"graph": "g.json"}],
+    "mappings": {"modes": ["cpu"], "partitioner": {"profile": "p.profile.json", "model": "sync"}},
+    "protocol": {"runs": 1, "frames": 3, "warmup": 0}})");
+  Result r = run_adequa("sweep plan " + s.string() + " --out " + (d / "out").string(), d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto jobs = jobs_of(d / "out");
+  ASSERT_EQ(jobs.size(), 2u);
+  EXPECT_EQ(jobs[1]["axes"]["mapping"], "partitioner");
+  EXPECT_EQ(jobs[1]["spec"]["mapping"]["assignment"], (json{{"A", "pool0"}, {"B", "cpu0"}}));
+  // A profile without a block of the graph is refused, naming the key.
+  write(d / "p.profile.json", R"({"format": "adequa.profile/1", "blocks": {"A": {"time_ms": {"cpu": 0.3}}}})");
+  Result bad = run_adequa("sweep plan " + s.string() + " --out " + (d / "out2").string(), d);
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("mappings.partitioner"), std::string::npos) << bad.err;
+}
+
 // ---- sweep run and collect -------------------------------------------------------------------
 
 TEST(SweepRun, RunsLocallyThenSkipsCompleteJobsAndCollects) {

@@ -127,7 +127,7 @@ void register_sweep(CLI::App& app) {
     c->add_option("--time", o->time, "Time limit per task (Slurm's format, e.g. 1:00:00)");
     c->add_option("--cpus-per-task", o->cpus_per_task, "Cores per task (default: the most any job owns; fewer is refused)");
     c->add_option("--max-parallel", o->max_parallel, "Tasks running at once (the array's %K)");
-    c->add_flag("--dry-run", o->dry_run, "Print the script; write and submit nothing");
+    c->add_flag("--dry-run", o->dry_run, "Print the script; submit nothing (the plan, jobs.jsonl, is still written)");
     c->callback([a, o] {
       if (o->cpus_per_task < 0) throw InputError("--cpus-per-task", std::to_string(o->cpus_per_task), "at least 1");
       if (o->max_parallel < 0) throw InputError("--max-parallel", std::to_string(o->max_parallel), "at least 1");

@@ -266,7 +266,38 @@ Platform default_platform() {
   return Platform::local_default(opencl);
 }
 
-// The cores a job owns: a cpu unit or an accelerator's host thread 1, a cpu_pool its threads;
+// The host cores an OpenCL unit's device computes on: its compute units when it is a CPU device
+// (POCL runs kernels on the host's cores), else 1 (the host thread that drives a GPU).
+int opencl_host_cores(const UnitSpec& u) {
+#ifdef ADEQUA_HAVE_OPENCL
+  static const std::vector<ocl::DeviceInfo> devices = [] {
+    try {
+      return ocl::list_devices();
+    } catch (const std::exception&) {
+      return std::vector<ocl::DeviceInfo>();
+    }
+  }();
+  const ocl::DeviceInfo* d = nullptr;
+  const json& sel = u.device;
+  const int pi = sel.contains("platform") && sel["platform"].is_number_integer() ? sel["platform"].get<int>() : 0;
+  const int di = sel.contains("device") && sel["device"].is_number_integer() ? sel["device"].get<int>() : 0;
+  for (const auto& x : devices) {
+    bool by_name = (sel.contains("device") && sel["device"].is_string() && x.device_name.find(sel["device"].get<std::string>()) != std::string::npos) ||
+                   (sel.contains("platform") && sel["platform"].is_string() && x.platform_name.find(sel["platform"].get<std::string>()) != std::string::npos);
+    if (by_name || (x.platform == pi && x.device == di)) {
+      d = &x;
+      break;
+    }
+  }
+  if (d && d->type.find("CPU") != std::string::npos) return std::max(1, int(d->compute_units));
+#else
+  (void)u;
+#endif
+  return 1;
+}
+
+// The cores a job owns: a cpu unit or a GPU's host thread 1, a cpu_pool its threads, a CPU OpenCL
+// device (POCL) its compute units;
 // under the sync model one block runs at a time (the most any unit needs), under async the units
 // run at once (their sum).
 int cores_of(const Mapping& m, const Platform& p, const std::string& model) {
@@ -276,7 +307,7 @@ int cores_of(const Mapping& m, const Platform& p, const std::string& model) {
   for (const auto& u : used) {
     const UnitSpec* s = p.find_unit(u);
     if (!s) continue;
-    int c = s->kind == "cpu_pool" ? std::max(1, s->threads) : 1;
+    int c = s->kind == "cpu_pool" ? std::max(1, s->threads) : s->kind == "opencl" ? opencl_host_cores(*s) : 1;
     sum += c;
     most = std::max(most, c);
   }

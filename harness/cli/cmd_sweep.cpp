@@ -87,8 +87,10 @@ void register_sweep(CLI::App& app) {
     c->add_option("--index", *index, "Job index: in --list when given, else in jobs.jsonl");
     c->add_option("--list", *list, "A file of job ids, one per line (slurm/submit-NNN.jobs)");
     c->add_option("--job", *id, "Job id");
+    auto quiet_console = std::make_shared<bool>(false);
     c->add_flag("--no-log", *no_log, "Keep the output on this terminal (default: logs/<id>.log)");
-    c->callback([a, index, list, id, no_log] {
+    c->add_flag("--quiet-console", *quiet_console, "No outcome line on the terminal (sweep run prints its own)")->group("");
+    c->callback([a, index, list, id, no_log, quiet_console] {
       if ((*index >= 0) == !id->empty()) throw InputError("adequa sweep task", "neither or both of --index and --job", "exactly one of them");
       // The tasks run what the plan wrote (jobs.jsonl): the sweep file only names the output folder.
       fs::path out;
@@ -112,7 +114,7 @@ void register_sweep(CLI::App& app) {
       for (const auto& j : jobs)
         if (j.id == want) job = &j;
       if (!job) throw InputError("--job " + want, "no such job in " + (out / "jobs.jsonl").string(), "a job id of the plan");
-      int rc = sweep::run_job(out, *job, !*no_log);
+      int rc = sweep::run_job(out, *job, !*no_log, *quiet_console);
       if (rc != 0) throw ResultFailure("job " + job->id + " failed (see " + (out / "failed" / (job->id + ".json")).string() + ")");
     });
   }

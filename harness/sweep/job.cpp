@@ -55,7 +55,7 @@ json output_files(const fs::path& dir) {
 
 }  // namespace
 
-int run_job(const fs::path& out, const Job& job, bool log) {
+int run_job(const fs::path& out, const Job& job, bool log, bool quiet_console) {
   const std::string host = host_name();
   if (job_complete(out, job.id)) {
     std::fprintf(stderr, "[sweep] job %s: already complete\n", job.id.c_str());
@@ -80,7 +80,7 @@ int run_job(const fs::path& out, const Job& job, bool log) {
   auto to_console = [&](const std::string& line) {
     std::fprintf(stderr, "%s\n", line.c_str());
     std::fflush(stderr);
-    if (saved_err >= 0) {
+    if (saved_err >= 0 && !quiet_console) {
       std::string l = line + "\n";
       [[maybe_unused]] auto n = ::write(saved_err, l.data(), l.size());
     }

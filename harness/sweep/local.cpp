@@ -90,7 +90,7 @@ LocalResult run_local(const Sweep& s, const PlanSummary& plan, const LocalOption
       const Job& j = s.jobs[pending.front()];
       int c = std::min(j.cores, total_cores);
       if (!running.empty() && used + c > total_cores) break;
-      std::vector<std::string> args = {program.string(), "sweep", "task", o.sweep_file, "--out", s.out.string(), "--job", j.id};
+      std::vector<std::string> args = {program.string(), "sweep", "task", o.sweep_file, "--out", s.out.string(), "--job", j.id, "--quiet-console"};
       std::vector<char*> argv;
       for (auto& a : args) argv.push_back(a.data());
       argv.push_back(nullptr);

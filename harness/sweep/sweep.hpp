@@ -97,8 +97,9 @@ std::vector<Job> read_jobs(const std::filesystem::path& out);
 // Runs one job into OUT/jobs/<id>/ (temporary folder, then rename). Returns 0 when the job is
 // complete (now or before), 1 when it failed (OUT/failed/<id>.json written). Interrupted
 // (SIGINT/SIGTERM) removes the temporary folder and is rethrown. With log, the process's
-// stdout and stderr go to OUT/logs/<id>.log from here on.
-int run_job(const std::filesystem::path& out, const Job& job, bool log);
+// stdout and stderr go to OUT/logs/<id>.log from here on, and one line per outcome still goes to
+// the original stderr unless `quiet_console` (`sweep run` prints its own progress lines).
+int run_job(const std::filesystem::path& out, const Job& job, bool log, bool quiet_console = false);
 
 struct LocalOptions {
   int parallel = 1;          // -j: jobs at once

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <unordered_map>
 
 #include <fmt/format.h>
 
@@ -295,11 +296,14 @@ class ScheduleSearch {
     }
     tl_.assign(B_, 0);
     integral_ = integral_times(p);
+    init_load_classes();
+    init_memo();
     res_.best = c.incumbent;
     res_.a = c.incumbent_a;
     res_.s = c.incumbent_s;
   }
 
+  double root_bound() { return makespan_bound(); }
   Result run() {
     res_.root_bound = value_bound();
     if (!reaches(res_.root_bound, res_.best)) dfs(0, -1);
@@ -317,25 +321,151 @@ class ScheduleSearch {
     }
     return r;
   }
-  // Lower bound on the makespan of every completion of the current partial schedule.
+  // Units with the same time column for every block form a class (the symmetry groups, and any
+  // other units that differ only in space or power). For each class c the load bound sees two
+  // pools: c, and every other unit with the block's least cost among the other classes.
+  void init_load_classes() {
+    cls_.assign(U_, -1);
+    K_ = 0;
+    for (int u = 0; u < U_; ++u) {
+      for (int v = 0; v < u && cls_[u] < 0; ++v) {
+        bool same = true;
+        for (int i = 0; i < B_ && same; ++i) same = p_.w[i][u] == p_.w[i][v];
+        if (same) cls_[u] = cls_[v];
+      }
+      if (cls_[u] < 0) cls_[u] = K_++;
+    }
+    pool_a_.assign(K_, std::vector<double>(B_, kInf));
+    pool_b_.assign(K_, std::vector<double>(B_, kInf));
+    ratio_order_.assign(K_, {});
+    for (int c = 0; c < K_ && K_ > 1; ++c) {
+      for (int i = 0; i < B_; ++i)
+        for (int u = 0; u < U_; ++u) {
+          auto& x = cls_[u] == c ? pool_a_[c][i] : pool_b_[c][i];
+          x = std::min(x, p_.w[i][u]);
+        }
+      // Blocks by increasing b/a: only-on-b first, only-on-a last (zero-cost blocks are left out).
+      auto ratio = [&](int i) { return pool_a_[c][i] == kInf ? -1.0 : pool_b_[c][i] == kInf ? kInf : pool_b_[c][i] / pool_a_[c][i]; };
+      for (int i = 0; i < B_; ++i)
+        if (wmin_[i] > 0) ratio_order_[c].push_back(i);
+      std::stable_sort(ratio_order_[c].begin(), ratio_order_[c].end(), [&](int x, int y) { return ratio(x) < ratio(y); });
+    }
+    tail_order_.resize(B_);
+    std::iota(tail_order_.begin(), tail_order_.end(), 0);
+    std::stable_sort(tail_order_.begin(), tail_order_.end(), [&](int x, int y) { return bl_[x] - wmin_[x] > bl_[y] - wmin_[y]; });
+    in_set_.assign(B_, 0);
+    ustart_.assign(U_, 0);
+    uweight_.assign(U_, 0);
+  }
+  // The least T with sum_u y_u * max(0, T - s_u) >= work (units with y_u = 0 give nothing):
+  // -inf when there is no work.
+  double weighted_fill(double work) {
+    if (work <= 0) return -kInf;
+    fill_order_.clear();
+    for (int u = 0; u < U_; ++u)
+      if (uweight_[u] > 0) fill_order_.push_back(u);
+    std::sort(fill_order_.begin(), fill_order_.end(), [&](int x, int y) { return ustart_[x] < ustart_[y]; });
+    double ys = 0, y = 0;
+    int n = int(fill_order_.size());
+    for (int k = 0; k < n; ++k) {
+      int u = fill_order_[k];
+      y += uweight_[u];
+      ys += uweight_[u] * ustart_[u];
+      double t = (work + ys) / y;
+      if (k + 1 == n || t <= ustart_[fill_order_[k + 1]]) return t;
+    }
+    return kInf;  // no unit can take the work
+  }
+  // Fractional R||Cmax relaxation of the blocks marked in in_set_ on units free from
+  // max(r, free_u): the least T by which their work can be spread, in fractions, over the units,
+  // each busy until at most T (every unit of the set runs between its start and its finish, so
+  // every completion ends at least there). Per class c against the rest (a relaxation: the other
+  // classes merged into one pool that runs each block at its least cost there), through the dual:
+  // for weights y_a, y_b >= 0, y_a cap_a(T) + y_b cap_b(T) >= sum_i min(y_a a_i, y_b b_i), with
+  // cap(T) = sum_u max(0, T - s_u); every (y_a, y_b) gives a valid bound, and the ratios
+  // y_a / y_b = b_k / a_k and the two extremes include the LP's optimum.
+  double load_bound(double r) {
+    for (int u = 0; u < U_; ++u) ustart_[u] = std::max(r, std::max(free_[u], now_));
+    if (K_ == 1) {
+      double work = 0;
+      for (int i = 0; i < B_; ++i)
+        if (in_set_[i]) work += wmin_[i];
+      std::fill(uweight_.begin(), uweight_.end(), 1.0);
+      return weighted_fill(work);
+    }
+    double lb = -kInf;
+    for (int c = 0; c < K_; ++c) {
+      const auto &A = pool_a_[c], &Bc = pool_b_[c];
+      double sa = 0, fa = 0, fb = 0;  // finite a work; work only a can do; work only b can do
+      for (int i : ratio_order_[c]) {
+        if (!in_set_[i]) continue;
+        if (A[i] < kInf) sa += A[i];
+        if (Bc[i] == kInf) fa += A[i];
+        if (A[i] == kInf) fb += Bc[i];
+      }
+      auto weights = [&](double ya, double yb) {
+        for (int u = 0; u < U_; ++u) uweight_[u] = cls_[u] == c ? ya : yb;
+      };
+      weights(1, 0);
+      lb = std::max(lb, weighted_fill(fa));
+      weights(0, 1);
+      lb = std::max(lb, weighted_fill(fb));
+      double pa = 0, pb = 0;  // over the blocks before k in the ratio order
+      for (int k : ratio_order_[c]) {
+        if (!in_set_[k]) continue;
+        if (A[k] < kInf && Bc[k] < kInf) {
+          // y_a = b_k, y_b = a_k: blocks before k cost a_k b_i, k and those after b_k a_i.
+          weights(Bc[k], A[k]);
+          lb = std::max(lb, weighted_fill(A[k] * pb + Bc[k] * (sa - pa)));
+        }
+        if (A[k] < kInf) pa += A[k];
+        if (Bc[k] < kInf) pb += Bc[k];
+      }
+    }
+    return lb;
+  }
+  // Lower bound on the makespan of every completion of the current partial schedule. Every later
+  // block starts at or after now_ (the start of the block placed last: see dfs()).
   double makespan_bound() {
     if (!c_.strong) return mk_;
     double lb = mk_;
-    double rest = 0, ends = 0;
-    for (int u = 0; u < U_; ++u) ends += free_[u];
     for (int i : p_.topo) {
       if (a_[i] >= 0) continue;
-      double t = 0;
-      for (int pr : p_.preds[i]) t = std::max(t, a_[pr] >= 0 ? finish_[pr] : tl_[pr] + wmin_[pr]);
-      // It goes after the current end of one of its allowed units.
-      double mf = kInf;
-      for (int u = 0; u < U_; ++u)
-        if (p_.allowed(i, u)) mf = std::min(mf, free_[u]);
-      tl_[i] = std::max(t, mf);
+      double t = now_;
+      if (waiting_[i] == 0) {
+        // Ready: the earliest start over its allowed units, transfers included.
+        double e = kInf;
+        for (int u = 0; u < U_; ++u)
+          if (p_.allowed(i, u)) e = std::min(e, std::max(ready_on(i, u), free_[u]));
+        t = std::max(t, e);
+      } else {
+        for (int pr : p_.preds[i]) t = std::max(t, a_[pr] >= 0 ? finish_[pr] : tl_[pr] + wmin_[pr]);
+        // It goes after the current end of one of its allowed units.
+        double mf = kInf;
+        for (int u = 0; u < U_; ++u)
+          if (p_.allowed(i, u)) mf = std::min(mf, free_[u]);
+        t = std::max(t, mf);
+      }
+      tl_[i] = t;
       lb = std::max(lb, tl_[i] + bl_[i]);
-      rest += wmin_[i];
     }
-    lb = std::max(lb, (ends + rest) / U_);  // (c): every unit's final end is at least its work
+    // Load by tail: the unplaced blocks whose tail (longest path after them, least costs) is at
+    // least b run on the units after the least of their heads, and the last of them is followed
+    // by at least b. With b = 0 (all of them) this is the plain load bound.
+    std::fill(in_set_.begin(), in_set_.end(), 0);
+    double rmin = kInf;
+    for (int k = 0; k < B_; ++k) {
+      int i = tail_order_[k];
+      if (a_[i] >= 0) continue;
+      in_set_[i] = 1;
+      rmin = std::min(rmin, tl_[i]);
+      double tail = bl_[i] - wmin_[i];
+      if (k + 1 < B_) {
+        int nx = tail_order_[k + 1];
+        if (bl_[nx] - wmin_[nx] == tail) continue;  // the largest set with this tail counts
+      }
+      lb = std::max(lb, load_bound(rmin) + tail);
+    }
     return integral_ ? std::ceil(lb - 1e-9) : lb;  // integral times: so is every makespan
   }
   double value_bound() {
@@ -376,15 +506,118 @@ class ScheduleSearch {
     }
   }
 
+  // ---- dominance between partial schedules of the same blocks (partitioner/solve/README.md) ----
+  // The state of a node as far as its completions are concerned: makespan so far, the sum of the
+  // starts placed (phi, the tie-breaker that makes the rule exact), the units' free times (sorted
+  // within each symmetry group) and, for every placed block with an unplaced successor, its finish
+  // and memory space.
+  void init_memo() {
+    memo_on_ = c_.strong && o_.objective == Objective::Latency && B_ <= 64;
+    if (!memo_on_) return;
+    group_units_.assign(U_, {});
+    for (int u = 0; u < U_; ++u) group_units_[groups_[u]].push_back(u);
+    rec_.reserve(2 + U_ + 2 * B_);
+  }
+  void memo_record() {
+    rec_.clear();
+    double phi = 0;
+    for (int i = 0; i < B_; ++i)
+      if (a_[i] >= 0) phi += start_[i];
+    rec_.push_back(mk_);
+    rec_.push_back(phi);
+    for (int g = 0; g < U_; ++g) {
+      if (group_units_[g].empty()) continue;
+      std::size_t at = rec_.size();
+      for (int u : group_units_[g]) rec_.push_back(free_[u]);
+      std::sort(rec_.begin() + long(at), rec_.end());
+    }
+    frontier_.clear();
+    for (int i = 0; i < B_; ++i) {
+      if (a_[i] < 0) continue;
+      bool open = false;
+      for (int s : p_.succs[i]) open = open || a_[s] < 0;
+      if (!open) continue;
+      frontier_.push_back(i);
+      rec_.push_back(finish_[i]);
+      rec_.push_back(double(p_.space_of(a_[i])));
+    }
+  }
+  // Stored state m is at least as good as the current one (rec_) for every completion, and its
+  // placed starts sum to strictly less.
+  bool memo_le(const double* m, const double* n) const {
+    // phi strictly less, by more than any rounding of the two sums could hide.
+    if (m[0] > n[0] || !(m[1] < n[1] - 1e-9 * std::max(1.0, std::abs(n[1])))) return false;
+    for (int k = 2; k < 2 + U_; ++k)
+      if (m[k] > n[k]) return false;
+    const double *fm = m + 2 + U_, *fn = n + 2 + U_;
+    for (std::size_t k = 0; k < frontier_.size(); ++k) {
+      double f1 = fm[2 * k], f2 = fn[2 * k];
+      int s1 = int(fm[2 * k + 1]), s2 = int(fn[2 * k + 1]);
+      if (s1 == s2) {
+        if (f1 > f2) return false;
+        continue;
+      }
+      // Different spaces: every buffer to an unplaced consumer must arrive no later anywhere.
+      int i = frontier_[k];
+      for (int b : p_.out_buffers[i]) {
+        bool open = false;
+        for (int c : p_.buffers[b].consumers) open = open || a_[c] < 0;
+        if (!open) continue;
+        for (int sp = 0; sp < p_.num_spaces(); ++sp)
+          if (f1 + p_.xfer_ms(b, s1, sp) > f2 + p_.xfer_ms(b, s2, sp)) return false;
+      }
+    }
+    return true;
+  }
+  // True when a stored state of the same placed blocks dominates this node (which is then cut);
+  // otherwise the node's state is stored (bounded: kMemoPerKey states per set of placed blocks,
+  // kMemoDoubles doubles in all; when full, states are replaced in turn or no longer stored).
+  bool memo_dominated() {
+    memo_record();
+    std::size_t L = rec_.size();
+    auto it = memo_.find(mask_);
+    if (it != memo_.end()) {
+      auto& bk = it->second;
+      int n = int(bk.recs.size() / L);
+      int replace = -1;
+      for (int k = 0; k < n; ++k) {
+        const double* m = bk.recs.data() + std::size_t(k) * L;
+        if (memo_le(m, rec_.data())) {
+          ++memo_cuts_;
+          return true;
+        }
+        if (replace < 0 && memo_le(rec_.data(), m)) replace = k;
+      }
+      if (replace < 0 && n < kMemoPerKey && memo_size_ + L <= kMemoDoubles) {
+        bk.recs.insert(bk.recs.end(), rec_.begin(), rec_.end());
+        memo_size_ += L;
+        return false;
+      }
+      if (replace < 0) replace = bk.next++ % n;
+      std::copy(rec_.begin(), rec_.end(), bk.recs.begin() + long(std::size_t(replace) * L));
+      return false;
+    }
+    if (memo_size_ + L <= kMemoDoubles) {
+      memo_[mask_].recs = rec_;
+      memo_size_ += L;
+    }
+    return false;
+  }
+
   void dfs(int placed, int prev) {
     if (done_ || !lim_.check(++nodes_)) return;
     if (placed == B_) {
       leaf();
       return;
     }
+    // The canonical order below makes starts non-decreasing along the list: a child either goes
+    // on the previous block's unit or depends on it (so starts after it ends), or starts at or
+    // after its start. Every later block of this subtree starts at or after now_.
+    now_ = prev >= 0 ? start_[prev] : 0.0;
     double vb = value_bound();
     if (reaches(vb, res_.best)) return;
     if (o_.deadline_ms && last_mk_bound_ > *o_.deadline_ms * (1 + 1e-9)) return;
+    if (memo_on_ && memo_dominated()) return;
     // Children: ready blocks x allowed units.
     struct Child {
       int i, u;
@@ -428,7 +661,9 @@ class ScheduleSearch {
       energy_ += de;
       load_[u] += p_.activation[i] * p_.w[i][u];
       for (int s : p_.succs[i]) --waiting_[s];
+      mask_ |= std::uint64_t(1) << (i & 63);
       dfs(placed + 1, i);
+      mask_ &= ~(std::uint64_t(1) << (i & 63));
       for (int s : p_.succs[i]) ++waiting_[s];
       load_[u] -= p_.activation[i] * p_.w[i][u];
       energy_ -= de;
@@ -449,6 +684,30 @@ class ScheduleSearch {
   Assignment a_;
   std::vector<double> start_, finish_, free_, load_, wmin_, emin_, bl_, tl_;
   std::vector<int> used_, waiting_, groups_, prio_;
+  // Load bound (load_bound()): unit classes, per class the two pools' costs and the ratio order.
+  int K_ = 1;
+  std::vector<int> cls_, tail_order_;
+  std::vector<std::vector<double>> pool_a_, pool_b_;
+  std::vector<std::vector<int>> ratio_order_;
+  std::vector<char> in_set_;
+  std::vector<double> ustart_, uweight_;
+  std::vector<int> fill_order_;
+  double now_ = 0;
+  // Dominance memo (memo_dominated()).
+  static constexpr int kMemoPerKey = 64;
+  static constexpr std::size_t kMemoDoubles = std::size_t(1) << 23;  // 64 MiB of states
+  struct Bucket {
+    std::vector<double> recs;
+    unsigned next = 0;
+  };
+  bool memo_on_ = false;
+  std::unordered_map<std::uint64_t, Bucket> memo_;
+  std::size_t memo_size_ = 0;
+  long long memo_cuts_ = 0;
+  std::uint64_t mask_ = 0;
+  std::vector<double> rec_;
+  std::vector<int> frontier_;
+  std::vector<std::vector<int>> group_units_;
   std::vector<std::vector<char>> is_pred_;
   double mk_ = 0, energy_ = 0, last_mk_bound_ = 0;
   bool done_ = false, integral_ = false;
@@ -801,6 +1060,17 @@ double makespan_lower_bound(const Problem& p, const Options& o) {
     return IdenticalSearch(p, o, cfg, lim).root_bound();
   }
   double lb = latency_lower_bound(p, Model::Async);
+  // bnb's root bound on other platforms (heads and tails with least costs, the fractional load
+  // bound by tail); its search state is quadratic in the blocks, so only for the sizes it solves.
+  if (p.num_blocks() <= 1000) {
+    Config cfg;
+    cfg.strong = true;
+    Options oo = o;
+    oo.objective = Objective::Latency;
+    oo.deadline_ms.reset();
+    Limits lim{o.max_nodes, o.time_limit_s};
+    lb = std::max(lb, ScheduleSearch(p, oo, cfg, lim).root_bound());
+  }
   return integral_times(p) ? std::ceil(lb - 1e-9) : lb;
 }
 

@@ -128,6 +128,40 @@ TEST(ExactVsBruteForce, AsyncEnergyUnderDeadline) {
   EXPECT_EQ(feasible, 80);
 }
 
+// bnb's bounds and dominance rules on platforms that are not identical units (ScheduleSearch: the
+// fractional load bound by tail, the start floor, the dominance memo) against exhaustive on
+// random async problems of 7-9 blocks on three units: two identical cpus + gpu in another space,
+// cpu + cpu pool + gpu, and three kinds in three spaces, with transfers and (every other one)
+// pins (milp too on the 7-block ones). The root bound (makespan_lower_bound, also milp's cut on C_max) never exceeds the optimum.
+TEST(BnbVsExhaustive, HeterogeneousAsyncLatency) {
+  std::mt19937 rng(61);
+  const int configs[3] = {1, 4, 3};
+  int bound_tight = 0, total = 0;
+  for (int k = 0; k < 240; ++k) {
+    int config = configs[k % 3], n = 7 + k % 3;
+    std::vector<std::pair<std::string, std::string>> pins;
+    Instance in = random_instance(rng, n, config, k % 2 == 0, false, false, &pins);
+    Problem p = problem_of(in, pins);
+    std::string tag = "instance " + std::to_string(k) + " config " + std::to_string(config) + " blocks " + std::to_string(n);
+    Summary ex = solve(p, options("exhaustive", Model::Async, Objective::Latency));
+    ASSERT_TRUE(ex.optimal) << tag << ": " << ex.message;
+    Summary bb = solve(p, options("bnb", Model::Async, Objective::Latency));
+    EXPECT_TRUE(bb.optimal) << tag << ": " << bb.message;
+    expect_same(bb.objective_value, ex.objective_value, tag + " bnb");
+    double lb = makespan_lower_bound(p, options("bnb", Model::Async, Objective::Latency));
+    EXPECT_LE(lb, ex.objective_value + 1e-6 * std::max(1.0, ex.objective_value)) << tag;
+    bound_tight += lb >= ex.objective_value - 1e-6;
+    ++total;
+    if (n <= 7) {
+      Summary mi = solve(p, options("milp", Model::Async, Objective::Latency));
+      EXPECT_TRUE(mi.optimal) << tag << ": " << mi.message;
+      expect_same(mi.objective_value, ex.objective_value, tag + " milp");
+    }
+  }
+  EXPECT_EQ(total, 240);
+  RecordProperty("root_bound_equals_optimum", bound_tight);
+}
+
 // mincut equals exhaustive on larger random graphs of 8-18 blocks (two memory spaces with one or
 // two units each, and unified memory).
 TEST(MincutVsExhaustive, RandomGraphsUpTo18Blocks) {

@@ -359,22 +359,22 @@ class ScheduleSearch {
   }
   // The least T with sum_u y_u * max(0, T - s_u) >= work (units with y_u = 0 give nothing):
   // -inf when there is no work.
-  double weighted_fill(double work) {
+  // fill_order_: the units by increasing ustart_ (load_bound() sorts them once per call).
+  double weighted_fill(double work) const {
     if (work <= 0) return -kInf;
-    fill_order_.clear();
-    for (int u = 0; u < U_; ++u)
-      if (uweight_[u] > 0) fill_order_.push_back(u);
-    std::sort(fill_order_.begin(), fill_order_.end(), [&](int x, int y) { return ustart_[x] < ustart_[y]; });
     double ys = 0, y = 0;
-    int n = int(fill_order_.size());
-    for (int k = 0; k < n; ++k) {
-      int u = fill_order_[k];
+    int last = -1;
+    for (int u : fill_order_) {
+      if (uweight_[u] <= 0) continue;
+      if (last >= 0) {
+        double t = (work + ys) / y;
+        if (t <= ustart_[u]) return t;
+      }
       y += uweight_[u];
       ys += uweight_[u] * ustart_[u];
-      double t = (work + ys) / y;
-      if (k + 1 == n || t <= ustart_[fill_order_[k + 1]]) return t;
+      last = u;
     }
-    return kInf;  // no unit can take the work
+    return last >= 0 ? (work + ys) / y : kInf;  // kInf: no unit can take the work
   }
   // Fractional R||Cmax relaxation of the blocks marked in in_set_ on units free from
   // max(r, free_u): the least T by which their work can be spread, in fractions, over the units,
@@ -386,6 +386,9 @@ class ScheduleSearch {
   // y_a / y_b = b_k / a_k and the two extremes include the LP's optimum.
   double load_bound(double r) {
     for (int u = 0; u < U_; ++u) ustart_[u] = std::max(r, std::max(free_[u], now_));
+    fill_order_.resize(U_);
+    std::iota(fill_order_.begin(), fill_order_.end(), 0);
+    std::sort(fill_order_.begin(), fill_order_.end(), [&](int x, int y) { return ustart_[x] < ustart_[y]; });
     if (K_ == 1) {
       double work = 0;
       for (int i = 0; i < B_; ++i)
@@ -394,7 +397,7 @@ class ScheduleSearch {
       return weighted_fill(work);
     }
     double lb = -kInf;
-    for (int c = 0; c < K_; ++c) {
+    for (int c = 0; c < (K_ == 2 ? 1 : K_); ++c) {  // two classes: the second is the first's mirror
       const auto &A = pool_a_[c], &Bc = pool_b_[c];
       double sa = 0, fa = 0, fb = 0;  // finite a work; work only a can do; work only b can do
       for (int i : ratio_order_[c]) {
@@ -604,7 +607,45 @@ class ScheduleSearch {
     return false;
   }
 
-  void dfs(int placed, int prev) {
+  struct Child {
+    int i, u;
+    double st, vb, mkb;
+  };
+  void apply(const Child& k) {
+    int i = k.i, u = k.u;
+    double en = k.st + p_.w[i][u];
+    a_[i] = u;
+    start_[i] = k.st;
+    finish_[i] = en;
+    saved_free_.push_back(free_[u]);
+    saved_mk_.push_back(mk_);
+    free_[u] = en;
+    mk_ = std::max(mk_, en);
+    ++used_[u];
+    energy_ += p_.activation[i] * p_.w[i][u] * (p_.units[u].power_active_w - p_.units[u].power_idle_w);
+    load_[u] += p_.activation[i] * p_.w[i][u];
+    for (int s : p_.succs[i]) --waiting_[s];
+    mask_ |= std::uint64_t(1) << (i & 63);
+  }
+  void undo(const Child& k) {
+    int i = k.i, u = k.u;
+    mask_ &= ~(std::uint64_t(1) << (i & 63));
+    for (int s : p_.succs[i]) ++waiting_[s];
+    load_[u] -= p_.activation[i] * p_.w[i][u];
+    energy_ -= p_.activation[i] * p_.w[i][u] * (p_.units[u].power_active_w - p_.units[u].power_idle_w);
+    --used_[u];
+    mk_ = saved_mk_.back();
+    free_[u] = saved_free_.back();
+    saved_mk_.pop_back();
+    saved_free_.pop_back();
+    a_[i] = -1;
+  }
+  bool cut(double vb, double mkb) const {
+    return reaches(vb, res_.best) || (o_.deadline_ms && mkb > *o_.deadline_ms * (1 + 1e-9));
+  }
+
+  // vb, mkb: the node's value and makespan bounds when the parent computed them (B&B), else NaN.
+  void dfs(int placed, int prev, double vb = std::nan(""), double mkb = 0) {
     if (done_ || !lim_.check(++nodes_)) return;
     if (placed == B_) {
       leaf();
@@ -614,15 +655,13 @@ class ScheduleSearch {
     // on the previous block's unit or depends on it (so starts after it ends), or starts at or
     // after its start. Every later block of this subtree starts at or after now_.
     now_ = prev >= 0 ? start_[prev] : 0.0;
-    double vb = value_bound();
-    if (reaches(vb, res_.best)) return;
-    if (o_.deadline_ms && last_mk_bound_ > *o_.deadline_ms * (1 + 1e-9)) return;
+    if (std::isnan(vb)) {
+      vb = value_bound();
+      mkb = last_mk_bound_;
+    }
+    if (cut(vb, mkb)) return;
     if (memo_on_ && memo_dominated()) return;
     // Children: ready blocks x allowed units.
-    struct Child {
-      int i, u;
-      double st;
-    };
     std::vector<Child> kids;
     for (int i = 0; i < B_; ++i) {
       if (a_[i] >= 0 || waiting_[i]) continue;
@@ -638,39 +677,34 @@ class ScheduleSearch {
           // Canonical order of independent neighbours: increasing (start, block).
           if (start_[prev] > st || (start_[prev] == st && prev > i)) continue;
         }
-        kids.push_back({i, u, st});
+        kids.push_back({i, u, st, std::nan(""), 0});
       }
     }
-    if (c_.strong)
+    if (c_.strong) {
+      // B&B: each child's bound now (a child that cannot beat the incumbent is not generated),
+      // searched by increasing bound, then upward rank, then finish.
+      std::size_t n = 0;
+      for (auto& k : kids) {
+        apply(k);
+        now_ = k.st;
+        k.vb = value_bound();
+        k.mkb = last_mk_bound_;
+        undo(k);
+        if (!cut(k.vb, k.mkb)) kids[n++] = k;
+      }
+      kids.resize(n);
       std::sort(kids.begin(), kids.end(), [&](const Child& x, const Child& y) {
+        if (x.vb != y.vb) return x.vb < y.vb;
         double fx = x.st + p_.w[x.i][x.u], fy = y.st + p_.w[y.i][y.u];
         if (prio_[x.i] != prio_[y.i]) return prio_[x.i] < prio_[y.i];
         return fx < fy;
       });
+    }
     for (const auto& k : kids) {
-      int i = k.i, u = k.u;
-      double en = k.st + p_.w[i][u];
-      double old_free = free_[u], old_mk = mk_;
-      a_[i] = u;
-      start_[i] = k.st;
-      finish_[i] = en;
-      free_[u] = en;
-      mk_ = std::max(mk_, en);
-      ++used_[u];
-      double de = p_.activation[i] * p_.w[i][u] * (p_.units[u].power_active_w - p_.units[u].power_idle_w);
-      energy_ += de;
-      load_[u] += p_.activation[i] * p_.w[i][u];
-      for (int s : p_.succs[i]) --waiting_[s];
-      mask_ |= std::uint64_t(1) << (i & 63);
-      dfs(placed + 1, i);
-      mask_ &= ~(std::uint64_t(1) << (i & 63));
-      for (int s : p_.succs[i]) ++waiting_[s];
-      load_[u] -= p_.activation[i] * p_.w[i][u];
-      energy_ -= de;
-      --used_[u];
-      mk_ = old_mk;
-      free_[u] = old_free;
-      a_[i] = -1;
+      if (c_.strong && cut(k.vb, k.mkb)) continue;  // the incumbent improved since
+      apply(k);
+      dfs(placed + 1, k.i, k.vb, k.mkb);
+      undo(k);
       if (done_ || lim_.stop != Termination::Optimal) return;
     }
   }
@@ -690,7 +724,7 @@ class ScheduleSearch {
   std::vector<std::vector<double>> pool_a_, pool_b_;
   std::vector<std::vector<int>> ratio_order_;
   std::vector<char> in_set_;
-  std::vector<double> ustart_, uweight_;
+  std::vector<double> ustart_, uweight_, saved_free_, saved_mk_;
   std::vector<int> fill_order_;
   double now_ = 0;
   // Dominance memo (memo_dominated()).

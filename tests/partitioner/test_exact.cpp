@@ -162,6 +162,50 @@ TEST(BnbVsExhaustive, HeterogeneousAsyncLatency) {
   RecordProperty("root_bound_equals_optimum", bound_tight);
 }
 
+// The benchmark's problem in small (bench/bench_partitioner.cpp's layered graphs: layers of 3,
+// each block fed by 1-3 blocks of the two layers before, 2 identical cpus + 1 gpu in another space,
+// transfers of up to 2 MB) at 11-12 blocks, 24 seeds.
+TEST(BnbVsExhaustive, LayeredTwoCpusAndAGpu) {
+  for (unsigned seed = 1; seed <= 24; ++seed) {
+    std::mt19937 rng(seed);
+    int n = 11 + int(seed % 2), width = 3;
+    std::uniform_real_distribution<double> t(0.1, 10), u01(0, 1);
+    Instance in;
+    in.g.name = "layered";
+    for (int c = 0; c < 2; ++c) in.plat.units.push_back({"cpu" + std::to_string(c), "cpu", "host", 1, 10, 1, json::object()});
+    in.plat.units.push_back({"gpu0", "gpu", "dev", 1, 30, 3, json::object()});
+    in.plat.links = {{"host", "dev", 10, 3}, {"dev", "host", 10, 3}};
+    for (int i = 0; i < n; ++i) {
+      BlockSpec b;
+      b.id = "B" + std::to_string(i);
+      b.kinds = {"cpu", "gpu"};
+      in.g.add_block(b);
+      in.prof.blocks[b.id].time_ms["cpu"].mean = t(rng);
+      in.prof.blocks[b.id].time_ms["gpu"].mean = t(rng) * 0.5;
+    }
+    for (int i = width; i < n; ++i) {
+      int layer = i / width, lo = std::max(0, (layer - 2) * width), hi = layer * width - 1;
+      int np = 1 + int(u01(rng) * 3);
+      std::vector<int> seen;
+      for (int k = 0; k < np; ++k) {
+        int pr = std::uniform_int_distribution<int>(lo, hi)(rng);
+        if (std::find(seen.begin(), seen.end(), pr) != seen.end()) continue;
+        seen.push_back(pr);
+        in.g.connect("B" + std::to_string(pr), "out", "B" + std::to_string(i), "in" + std::to_string(pr), std::uint64_t(u01(rng) * 2e6));
+      }
+    }
+    Problem p = problem_of(in);
+    std::string tag = "seed " + std::to_string(seed);
+    Summary ex = solve(p, options("exhaustive", Model::Async, Objective::Latency));
+    ASSERT_TRUE(ex.optimal) << tag << ": " << ex.message;
+    Summary bb = solve(p, options("bnb", Model::Async, Objective::Latency));
+    EXPECT_TRUE(bb.optimal) << tag << ": " << bb.message;
+    expect_same(bb.objective_value, ex.objective_value, tag + " bnb");
+    EXPECT_LE(makespan_lower_bound(p, options("bnb", Model::Async, Objective::Latency)),
+              ex.objective_value + 1e-6 * std::max(1.0, ex.objective_value)) << tag;
+  }
+}
+
 // mincut equals exhaustive on larger random graphs of 8-18 blocks (two memory spaces with one or
 // two units each, and unified memory).
 TEST(MincutVsExhaustive, RandomGraphsUpTo18Blocks) {

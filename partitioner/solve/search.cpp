@@ -31,13 +31,14 @@ struct Limits {
   double time_limit_s;
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   Termination stop = Termination::Optimal;
+  long long check_mask = 1023;  // the clock and the signal flag every check_mask + 1 nodes
   bool check(long long nodes) {
     if (stop != Termination::Optimal) return false;
     if (nodes >= max_nodes) {
       stop = Termination::NodeLimit;
       return false;
     }
-    if ((nodes & 1023) == 0) {
+    if ((nodes & check_mask) == 0) {
       if (interrupt_requested()) {
         stop = Termination::Interrupted;
         return false;
@@ -296,6 +297,9 @@ class ScheduleSearch {
     }
     tl_.assign(B_, 0);
     integral_ = integral_times(p);
+    // B&B computes every child's bound (quadratic in the blocks) at each node: look at the clock
+    // every 16 nodes so that the limits hold on large graphs too.
+    if (c.strong) lim_.check_mask = 15;
     init_load_classes();
     init_memo();
     res_.best = c.incumbent;

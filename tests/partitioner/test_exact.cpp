@@ -3,6 +3,8 @@
 // proven optimum and their schedules pass the checker (finish_summary checks every schedule).
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include "tests/partitioner/helpers.hpp"
 
 namespace adequa::partition::test {
@@ -204,6 +206,21 @@ TEST(BnbVsExhaustive, LayeredTwoCpusAndAGpu) {
     EXPECT_LE(makespan_lower_bound(p, options("bnb", Model::Async, Objective::Latency)),
               ex.objective_value + 1e-6 * std::max(1.0, ex.objective_value)) << tag;
   }
+}
+
+// bnb computes every child's bound at each node (quadratic in the blocks): its time limit still
+// holds on a 100-block heterogeneous problem.
+TEST(BnbLimits, TimeLimitHoldsOnAHundredHeterogeneousBlocks) {
+  std::mt19937 rng(71);
+  Instance in = random_instance(rng, 100, 1, false, false, false);
+  Problem p = problem_of(in);
+  Options o = options("bnb", Model::Async, Objective::Latency);
+  o.time_limit_s = 1;
+  auto t0 = std::chrono::steady_clock::now();
+  Summary s = solve(p, o);
+  double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(s.feasible);
+  EXPECT_LT(took, 2.0) << s.message;
 }
 
 // mincut equals exhaustive on larger random graphs of 8-18 blocks (two memory spaces with one or

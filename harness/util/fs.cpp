@@ -6,23 +6,44 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
+#include <memory>
+
+#include <fmt/format.h>
 
 #include "harness/util/error.hpp"
+#include "harness/util/signal.hpp"
 
 namespace adequa {
 namespace fs = std::filesystem;
 
-std::string read_text_file(const fs::path& path) {
+std::string read_text_file(const fs::path& path, std::uintmax_t max_bytes) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path.string(), "no such file", "an existing file");
   if (fs::is_directory(path, ec)) throw InputError(path.string(), "a directory", "a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string(), std::string("unreadable file (") + std::strerror(errno) + ")", "a readable file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::is_regular_file(st)) {
+    const char* what = fs::is_fifo(st) ? "a FIFO (named pipe)" : fs::is_character_file(st) ? "a character device"
+                       : fs::is_block_file(st) ? "a block device" : fs::is_socket(st) ? "a socket" : "a special file";
+    throw InputError(path.string(), what, "a regular file");
+  }
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (!ec && size > max_bytes)
+    throw InputError(path.string(), fmt::format("a file of {} bytes", size), fmt::format("at most {} bytes (the size limit for this kind of file)", max_bytes));
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw InputError(path.string(), std::string("unreadable file (") + std::strerror(errno) + ")", "a readable file");
+  std::string out;
+  if (!ec) out.reserve(std::size_t(size));
+  char buf[1 << 16];
+  for (;;) {
+    check_interrupt();
+    const std::size_t n = std::fread(buf, 1, sizeof buf, f.get());
+    if (n == 0) break;
+    if (out.size() + n > max_bytes)  // the file grew while it was read
+      throw InputError(path.string(), fmt::format("more than {} bytes", max_bytes), fmt::format("at most {} bytes (the size limit for this kind of file)", max_bytes));
+    out.append(buf, n);
+  }
+  if (std::ferror(f.get())) throw InputError(path.string(), std::string("a read error (") + std::strerror(errno) + ")", "a readable file");
+  return out;
 }
 
 static fs::path temp_for(const fs::path& path) {

@@ -1,14 +1,18 @@
 #pragma once
 // File helpers with the project's guarantees: reads that name the file in their errors, and
 // writes that never leave a partial file (temporary file in the same folder, then rename).
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <string_view>
 
 namespace adequa {
 
-// Whole file as a string; InputError naming the path when it cannot be read.
-std::string read_text_file(const std::filesystem::path& path);
+// Whole file as a string; InputError naming the path when it cannot be read, when it is not a
+// regular file (a FIFO or /dev/zero would be read forever) or when it holds more than max_bytes.
+// An interrupt (SIGINT/SIGTERM) during the read throws Interrupted.
+inline constexpr std::uintmax_t kTextFileMaxBytes = std::uintmax_t(1) << 30;
+std::string read_text_file(const std::filesystem::path& path, std::uintmax_t max_bytes = kTextFileMaxBytes);
 
 // Writes content to path atomically: path.tmp.<pid> in the same folder, fsync, rename.
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);

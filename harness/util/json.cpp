@@ -1,13 +1,91 @@
 #include "harness/util/json.hpp"
 
+#include <algorithm>
+#include <climits>
 #include <cmath>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 
 namespace adequa {
 
+namespace {
+
+// What the library does not check, in one pass over the text before it parses: the nesting depth
+// and keys repeated within an object, each named with its line. Syntax errors are left to the
+// parser (the scan stops at an unterminated string).
+void prescan_json(const std::string& text, const std::string& where) {
+  struct Level {
+    bool object;
+    bool expect_key;
+    std::set<std::string> keys;
+  };
+  std::vector<Level> stack;
+  std::size_t line = 1;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+    } else if (c == '"') {
+      const std::size_t start = i++;
+      bool escaped = false;
+      for (; i < text.size() && text[i] != '"'; ++i)
+        if (text[i] == '\\') {
+          escaped = true;
+          ++i;
+        }
+      if (i >= text.size()) return;
+      if (!stack.empty() && stack.back().object && stack.back().expect_key) {
+        std::string key = text.substr(start + 1, i - start - 1);
+        if (escaped) {
+          try {
+            key = json::parse(text.substr(start, i - start + 1)).get<std::string>();
+          } catch (const json::exception&) {
+            return;  // a bad escape: the parser names it
+          }
+        }
+        if (!stack.back().keys.insert(key).second)
+          throw InputError(where + ":" + std::to_string(line),
+                           "the key " + json(key).dump(-1, ' ', false, json::error_handler_t::replace) + " a second time in one object",
+                           "each key once per object (a repeated key would silently replace the first value)");
+        stack.back().expect_key = false;
+      }
+    } else if (c == '{' || c == '[') {
+      if (stack.size() >= kJsonMaxDepth)
+        throw InputError(where + ":" + std::to_string(line), fmt::format("arrays and objects nested deeper than {} levels", kJsonMaxDepth),
+                         fmt::format("at most {} levels of nesting (the JSON depth limit)", kJsonMaxDepth));
+      stack.push_back({c == '{', c == '{', {}});
+    } else if (c == '}' || c == ']') {
+      if (!stack.empty()) stack.pop_back();
+    } else if (c == ',') {
+      if (!stack.empty() && stack.back().object) stack.back().expect_key = true;
+    }
+  }
+}
+
+// Levenshtein distance, for near misses of known keys.
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
 json parse_json(const std::string& text, const std::string& where) {
+  prescan_json(text, where);
   try {
     return json::parse(text);
   } catch (const json::parse_error& e) {
@@ -25,7 +103,7 @@ json parse_json(const std::string& text, const std::string& where) {
   }
 }
 
-json load_json_file(const std::filesystem::path& path) { return parse_json(read_text_file(path), path.string()); }
+json load_json_file(const std::filesystem::path& path) { return parse_json(read_text_file(path, kJsonMaxBytes), path.string()); }
 
 std::string describe(const json& v) {
   std::string s;
@@ -84,6 +162,21 @@ void JsonView::require_format(const std::string& expected) const {
     throw InputError(where("format"), describe(f), "\"" + expected + "\"");
 }
 
+void JsonView::refuse_misspelt(const std::set<std::string>& known) const {
+  require_object();
+  for (auto it = v_->begin(); it != v_->end(); ++it) {
+    if (known.count(it.key())) continue;
+    for (const auto& k : known) {
+      const std::size_t d = edit_distance(it.key(), k);
+      if (d > 0 && d <= (k.size() <= 5 ? 1u : 2u)) {
+        std::string list;
+        for (const auto& a : known) list += (list.empty() ? "" : ", ") + a;
+        throw InputError(where(it.key()), "unknown key \"" + it.key() + "\" (a misspelling of \"" + k + "\"?)", "one of: " + list);
+      }
+    }
+  }
+}
+
 void JsonView::allow_only(const std::set<std::string>& allowed) const {
   require_object();
   for (auto it = v_->begin(); it != v_->end(); ++it) {
@@ -111,6 +204,7 @@ double JsonView::get_nonneg_number() const {
   return d;
 }
 long long JsonView::get_int() const {
+  if (v_->is_number_unsigned() && v_->get<std::uint64_t>() > std::uint64_t(LLONG_MAX)) fail("an integer below 2^63");
   if (v_->is_number_integer() || v_->is_number_unsigned()) return v_->get<long long>();
   if (v_->is_number_float()) {
     double d = v_->get<double>();
@@ -119,6 +213,27 @@ long long JsonView::get_int() const {
   }
   fail("an integer");
 }
+long long JsonView::get_int_in(long long lo, long long hi, const std::string& what) const {
+  const std::string expected = fmt::format("{} in [{}, {}]", what, lo, hi);
+  if (!v_->is_number()) fail(expected);
+  if (v_->is_number_float()) {
+    const double d = v_->get<double>();
+    if (!std::isfinite(d) || d != std::floor(d) || d < double(lo) || d > double(hi)) fail(expected);
+  }
+  if (v_->is_number_unsigned() && v_->get<std::uint64_t>() > std::uint64_t(LLONG_MAX)) fail(expected);
+  const long long n = get_int();
+  if (n < lo || n > hi) fail(expected);
+  return n;
+}
+
+double JsonView::get_number_in(double lo, double hi, const std::string& what) const {
+  const std::string expected = fmt::format("{} in [{}, {}]", what, lo, hi);
+  if (!v_->is_number()) fail(expected);
+  const double d = v_->get<double>();
+  if (!std::isfinite(d) || d < lo || d > hi) fail(expected);
+  return d;
+}
+
 bool JsonView::get_bool() const {
   if (!v_->is_boolean()) fail("true or false");
   return v_->get<bool>();

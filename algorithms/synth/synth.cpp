@@ -8,11 +8,26 @@
 #include <cstring>
 #include <random>
 
+#include <unistd.h>
+
 #include <fmt/format.h>
+
+#include "harness/util/error.hpp"
+#include "harness/util/signal.hpp"
 
 namespace adequa::synth {
 
 Graph make_synthetic_graph(const SynthOptions& o) {
+  // Every option within the bounds a graph file may hold (issue 23: --max-mflop nan or 1e300 wrote
+  // flops of 2^63 or 0).
+  if (o.blocks < 1 || o.blocks > kMaxSynthBlocks) throw InputError("--blocks", std::to_string(o.blocks), fmt::format("a block count in [1, {}]", kMaxSynthBlocks));
+  if (!(o.max_mflop > 0 && o.max_mflop <= kMaxSynthMflop))
+    throw InputError("--max-mflop", fmt::format("{}", o.max_mflop), fmt::format("MFLOP per block in (0, {}]", kMaxSynthMflop));
+  if (!(o.max_stream_mib >= 0 && o.max_stream_mib <= kMaxSynthStreamMib))
+    throw InputError("--max-stream-mib", fmt::format("{}", o.max_stream_mib), fmt::format("MiB per block in [0, {}]", kMaxSynthStreamMib));
+  if (o.max_edge_bytes > kMaxSynthEdgeBytes)
+    throw InputError("--max-edge-bytes", std::to_string(o.max_edge_bytes), fmt::format("bytes per edge in [0, {}]", kMaxSynthEdgeBytes));
+  if (o.max_fan_in < 1) throw InputError("max_fan_in", std::to_string(o.max_fan_in), "at least 1");
   std::mt19937_64 rng(o.seed);
   auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
   auto pick = [&](std::size_t n) { return std::size_t(std::uniform_int_distribution<std::size_t>(0, n - 1)(rng)); };
@@ -22,6 +37,7 @@ Graph make_synthetic_graph(const SynthOptions& o) {
   std::vector<int> layer_of(std::size_t(o.blocks));
   for (int i = 0; i < o.blocks; ++i) layer_of[std::size_t(i)] = std::min(layers - 1, i * layers / std::max(1, o.blocks));
   for (int i = 0; i < o.blocks; ++i) {
+    if (i % 1024 == 0) check_interrupt();
     BlockSpec b;
     b.id = fmt::format("B{}", i);
     b.group = fmt::format("layer {}", layer_of[std::size_t(i)]);
@@ -36,6 +52,7 @@ Graph make_synthetic_graph(const SynthOptions& o) {
     b -= b % 8;
   }
   for (int i = 0; i < o.blocks; ++i) {
+    if (i % 64 == 0) check_interrupt();
     int li = layer_of[std::size_t(i)];
     if (li == 0) continue;
     std::vector<int> earlier;
@@ -152,7 +169,34 @@ class SynthBlock final : public BlockImpl {
 
 }  // namespace
 
-SynthAlgorithm::SynthAlgorithm(Graph g) : graph_(std::move(g)) { graph_.validate(graph_.name.empty() ? "graph" : graph_.name); }
+SynthAlgorithm::SynthAlgorithm(Graph g, const std::string& file) : graph_(std::move(g)) {
+  const std::string where = !file.empty() ? file : graph_.name.empty() ? "graph" : graph_.name;
+  graph_.validate(where);
+  // The block params bound every count (a type error or a wrap would reach the blocks), and what
+  // the blocks allocate must fit this machine: a stream_bytes of 1e15 or an edge of 2^62 bytes
+  // ended in std::bad_alloc (issue 23).
+  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
+  const double memory = pages > 0 && page > 0 ? double(pages) * double(page) : 0;
+  double need = 0, largest = -1;
+  std::string largest_where;
+  for (std::size_t i = 0; i < graph_.blocks.size(); ++i) {
+    const std::string w = fmt::format("blocks[{}].params", i);
+    check_synth_params(JsonView(graph_.blocks[i].params, where, w));
+    const double b = double(graph_.blocks[i].params.value("stream_bytes", std::uint64_t(0)));
+    need += b;
+    if (b > largest) largest = b, largest_where = w + ".stream_bytes";
+  }
+  for (std::size_t k = 0; k < graph_.edges.size(); ++k) {
+    // A buffer per frame in flight: count two.
+    const double b = 2.0 * double(graph_.edges[k].bytes);
+    need += b;
+    if (b / 2 > largest) largest = b / 2, largest_where = fmt::format("edges[{}].bytes", k);
+  }
+  if (memory > 0 && need > memory)
+    throw InputError(where + ": " + largest_where,
+                     fmt::format("{:.0f} bytes (the graph's blocks and buffers need {:.3g} bytes in all)", largest, need),
+                     fmt::format("what this machine's {:.3g} bytes of memory hold", memory));
+}
 
 std::unique_ptr<BlockImpl> SynthAlgorithm::make_block(const BlockSpec& block, Unit& unit) {
   std::vector<std::pair<std::string, std::uint64_t>> outs;

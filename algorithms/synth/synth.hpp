@@ -10,6 +10,13 @@
 
 namespace adequa::synth {
 
+// Bounds of the generator's options: about 50 s of generation at the most blocks, flops and bytes
+// well within a graph file's 2^53.
+inline constexpr int kMaxSynthBlocks = 100000;
+inline constexpr double kMaxSynthMflop = 1e6;
+inline constexpr double kMaxSynthStreamMib = 1 << 20;
+inline constexpr std::uint64_t kMaxSynthEdgeBytes = std::uint64_t(1) << 40;
+
 struct SynthOptions {
   int blocks = 8;
   std::uint64_t seed = 1;
@@ -35,7 +42,8 @@ double spin_us(const json& params, const std::string& kind);
 // exit blocks over the last run, so runs under different mappings can be compared.
 class SynthAlgorithm final : public Algorithm {
  public:
-  explicit SynthAlgorithm(Graph g);
+  // file: where the graph was read, for messages ("" = the graph's name).
+  explicit SynthAlgorithm(Graph g, const std::string& file = "");
   const Graph& graph() const override { return graph_; }
   std::int64_t frames_available() const override { return -1; }
   void begin_run(int run) override;

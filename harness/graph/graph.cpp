@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <functional>
+#include <limits>
 #include <queue>
 #include <set>
 
@@ -69,12 +70,35 @@ std::vector<std::size_t> Graph::successors(std::size_t i) const {
   return out;
 }
 
+void check_name(const std::string& where, const std::string& what, const std::string& name) {
+  for (unsigned char c : name)
+    if (c == '"' || c == ',' || c == '\\' || c < 0x20 || c == 0x7f)
+      throw InputError(where, what + " " + json(name).dump(-1, ' ', false, json::error_handler_t::replace) + " with a quote, comma, backslash or control character",
+                       "a " + what + " without them (it names CSV columns, trace events and DOT nodes)");
+}
+
+void check_synth_params(const JsonView& params) {
+  for (const char* key : {"flops", "stream_bytes"})
+    if (params.has(key)) params.at(key).get_int_in(0, kMaxSynthCount, std::string("an integer count of ") + (key[0] == 'f' ? "flops" : "bytes") + " per frame");
+  if (!params.has("spin_us")) return;
+  JsonView s = params.at("spin_us");
+  if (s.value().is_object()) {
+    for (auto it = s.value().begin(); it != s.value().end(); ++it) s.at(it.key()).get_number_in(0, kMaxSpinUs, "a time in µs");
+  } else {
+    s.get_number_in(0, kMaxSpinUs, "a time in µs (or an object of times by unit kind)");
+  }
+}
+
 void Graph::validate(const std::string& where) const {
   std::map<std::string, std::size_t> ids;
   for (std::size_t i = 0; i < blocks.size(); ++i) {
     const auto& b = blocks[i];
     std::string w = fmt::format("{}: blocks[{}]", where, i);
     if (b.id.empty()) throw InputError(w + ".id", "an empty id", "a non-empty block id");
+    check_name(w + ".id", "block id", b.id);
+    check_name(w + ".group", "group", b.group);
+    for (const auto& [port, type] : b.inputs) check_name(w + ".inputs", "port name", port);
+    for (const auto& [port, type] : b.outputs) check_name(w + ".outputs", "port name", port);
     if (!ids.emplace(b.id, i).second) throw InputError(w + ".id", "duplicate block id \"" + b.id + "\"", "unique block ids");
     if (b.kinds.empty()) throw InputError(w + ".kinds", "block \"" + b.id + "\" with no implementation", "at least one unit kind");
     if (b.activation <= 0 || b.activation > 1)
@@ -88,7 +112,10 @@ void Graph::validate(const std::string& where) const {
     if (fi == ids.end()) throw InputError(w + ".from", "unknown block \"" + e.from + "\"", "a block of the graph");
     auto ti = ids.find(e.to);
     if (ti == ids.end()) throw InputError(w + ".to", "unknown block \"" + e.to + "\"", "a block of the graph");
-    if (e.delay < 0) throw InputError(w + ".delay", std::to_string(e.delay), "a delay >= 0");
+    if (e.delay < 0 || e.delay > kMaxDelay) throw InputError(w + ".delay", std::to_string(e.delay), fmt::format("a delay in [0, {}] frames", kMaxDelay));
+    if (e.bytes > std::uint64_t(kMaxEdgeBytes)) throw InputError(w + ".bytes", std::to_string(e.bytes), fmt::format("a byte count in [0, {}]", kMaxEdgeBytes));
+    check_name(w + ".port", "port name", e.port);
+    check_name(w + ".to_port", "port name", e.to_port);
     const auto& fb = blocks[fi->second];
     const auto& tb = blocks[ti->second];
     std::string out_type, in_type;
@@ -121,26 +148,36 @@ void Graph::validate(const std::string& where) const {
   std::vector<std::vector<std::size_t>> adj(n);
   for (const auto& e : edges)
     if (e.delay == 0) adj[ids[e.from]].push_back(ids[e.to]);
+  // Iterative depth-first search (a recursive one overflowed the stack on a 50 000-block chain):
+  // each stack entry is a block and the index of its next successor to visit.
   std::vector<int> color(n, 0);
-  std::vector<std::size_t> stack;
-  std::function<void(std::size_t)> dfs = [&](std::size_t u) {
-    color[u] = 1;
-    stack.push_back(u);
-    for (std::size_t v : adj[u]) {
+  std::vector<std::pair<std::size_t, std::size_t>> stack;
+  for (std::size_t root = 0; root < n; ++root) {
+    if (color[root] != 0) continue;
+    color[root] = 1;
+    stack.emplace_back(root, 0);
+    while (!stack.empty()) {
+      auto& [u, next] = stack.back();
+      if (next == adj[u].size()) {
+        color[u] = 2;
+        stack.pop_back();
+        continue;
+      }
+      const std::size_t v = adj[u][next++];
       if (color[v] == 1) {
         std::string cyc;
-        auto it = std::find(stack.begin(), stack.end(), v);
-        for (; it != stack.end(); ++it) cyc += blocks[*it].id + " -> ";
+        auto it = std::find_if(stack.begin(), stack.end(), [&](const auto& s) { return s.first == v; });
+        for (; it != stack.end(); ++it) cyc += blocks[it->first].id + " -> ";
         cyc += blocks[v].id;
+        if (cyc.size() > 400) cyc = cyc.substr(0, 200) + " ... " + cyc.substr(cyc.size() - 200);
         throw InputError(where, "a cycle " + cyc, "an acyclic graph (state carried between frames needs \"delay\": 1)");
       }
-      if (color[v] == 0) dfs(v);
+      if (color[v] == 0) {
+        color[v] = 1;
+        stack.emplace_back(v, 0);
+      }
     }
-    stack.pop_back();
-    color[u] = 2;
-  };
-  for (std::size_t i = 0; i < n; ++i)
-    if (color[i] == 0) dfs(i);
+  }
 }
 
 std::vector<std::size_t> Graph::topological_order() const {
@@ -231,6 +268,7 @@ Graph Graph::from_json(const json& j, const std::string& where) {
     s.io = b.bool_or("io", false);
     if (b.has("params")) {
       b.at("params").require_object();
+      check_synth_params(b.at("params"));
       s.params = b.at("params").value();
     }
     g.blocks.push_back(std::move(s));
@@ -247,9 +285,11 @@ Graph Graph::from_json(const json& j, const std::string& where) {
     s.to_port = e.string_or("to_port", s.port);
     long long bytes = e.at("bytes").get_int();
     if (bytes < 0) e.at("bytes").fail("a byte count >= 0");
+    if (bytes > kMaxEdgeBytes) e.at("bytes").fail(fmt::format("a byte count in [0, {}]", kMaxEdgeBytes));
     s.bytes = std::uint64_t(bytes);
     long long d = e.int_or("delay", 0);
     if (d < 0) e.at("delay").fail("a delay >= 0");
+    if (d > kMaxDelay) e.at("delay").fail(fmt::format("a delay in [0, {}] frames", kMaxDelay));
     s.delay = int(d);
     g.edges.push_back(std::move(s));
   }

@@ -12,6 +12,21 @@
 
 namespace adequa {
 
+// Bounds of a graph's numbers (issue 23: no silent wrap, no std::bad_alloc later). A delay is kept
+// as that many frames of state; bytes and synthetic counts stay exact as JSON numbers (2^53).
+inline constexpr int kMaxDelay = 1000;
+inline constexpr long long kMaxEdgeBytes = 1LL << 53;
+inline constexpr long long kMaxSynthCount = 1LL << 53;
+inline constexpr double kMaxSpinUs = 1e9;
+
+// Refuses a name (block id, port, unit id) with a quote, comma, backslash or control character,
+// which would corrupt records.csv, trace.json and DOT output; where names the key.
+void check_name(const std::string& where, const std::string& what, const std::string& name);
+
+// The synthetic workload's block params when present: "flops" and "stream_bytes" integers in
+// [0, 2^53], "spin_us" a finite time in [0, 1e9] µs or an object of them by unit kind.
+void check_synth_params(const JsonView& params);
+
 struct BlockSpec {
   std::string id;
   std::string group;                          // e.g. "Local view"; defaults to id

@@ -51,6 +51,8 @@ json Mapping::to_json() const {
 Mapping Mapping::from_json(const json& j, const std::string& where) {
   JsonView root(j, where);
   root.require_format("adequa.mapping/1");
+  // Other keys are kept as metadata, but a near miss of a key that decides the mapping is refused.
+  root.refuse_misspelt({"format", "assignment", "split", "comment"});
   Mapping m;
   JsonView a = root.at("assignment");
   a.require_object();

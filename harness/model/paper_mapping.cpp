@@ -52,6 +52,7 @@ Mapping to_paper_graph(const Mapping& m, const Graph& pg, const std::string& whe
       throw InputError(where + ": paper_blocks", "no executable blocks for the paper's block \"" + b.id + "\"", "\"" + b.id + "\": [block ids]");
     std::string unit;
     for (const json& e : pb[b.id]) {
+      if (!e.is_string()) throw InputError(where + ": paper_blocks." + b.id, describe(e), "block ids (strings)");
       auto it = m.assignment.find(e.get<std::string>());
       if (it == m.assignment.end()) throw InputError(where + ": paper_blocks." + b.id, "block \"" + e.get<std::string>() + "\" not in the assignment", "an assigned block");
       if (!unit.empty() && unit != it->second)

@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "harness/graph/graph.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 
@@ -58,9 +59,12 @@ void Platform::validate(const std::string& where) const {
     std::string w = fmt::format("{}: units[{}]", where, i);
     if (u.id.empty()) throw InputError(w + ".id", "an empty id", "a unit id");
     if (!ids.insert(u.id).second) throw InputError(w + ".id", "duplicate unit id \"" + u.id + "\"", "unique unit ids");
+    check_name(w + ".id", "unit id", u.id);
+    check_name(w + ".memory", "memory space", u.memory);
     if (u.kind.empty()) throw InputError(w + ".kind", "an empty kind", "a unit kind (cpu, cpu_pool, opencl)");
     if (u.memory.empty()) throw InputError(w + ".memory", "an empty memory space", "a memory space name");
     if (u.threads < 1) throw InputError(w + ".threads", std::to_string(u.threads), "threads >= 1");
+    if (u.threads > kMaxThreads) throw InputError(w + ".threads", std::to_string(u.threads), fmt::format("threads in [1, {}]", kMaxThreads));
     if (u.power_active_w < 0 || u.power_idle_w < 0) throw InputError(w + ".power_w", "a negative power", "watts >= 0");
   }
   auto spaces = memory_spaces();
@@ -72,7 +76,12 @@ void Platform::validate(const std::string& where) const {
     if (std::find(spaces.begin(), spaces.end(), l.to) == spaces.end())
       throw InputError(w + ".to", "memory space \"" + l.to + "\" that no unit uses", "a memory space of a unit");
     if (l.latency_us < 0) throw InputError(w + ".latency_us", fmt::format("{}", l.latency_us), "a latency >= 0");
+    if (!(l.latency_us <= kMaxLatencyUs)) throw InputError(w + ".latency_us", fmt::format("{}", l.latency_us), fmt::format("a latency in [0, {}] µs", kMaxLatencyUs));
     if (!(l.bandwidth_gbps > 0)) throw InputError(w + ".bandwidth_gbps", fmt::format("{}", l.bandwidth_gbps), "a bandwidth > 0");
+    // A denormal or tiny bandwidth passed "> 0" and turned every transfer time into inf (issue 23).
+    if (!(l.bandwidth_gbps >= kMinBandwidthGbps && l.bandwidth_gbps <= kMaxBandwidthGbps))
+      throw InputError(w + ".bandwidth_gbps", fmt::format("{}", l.bandwidth_gbps),
+                       fmt::format("a bandwidth in [{}, {}] GB/s", kMinBandwidthGbps, kMaxBandwidthGbps));
   }
   // Every pair of spaces must be connected both ways, directly.
   for (const auto& a : spaces)
@@ -104,6 +113,7 @@ json Platform::to_json() const {
 Platform Platform::from_json(const json& j, const std::string& where) {
   JsonView root(j, where);
   root.require_format("adequa.platform/1");
+  root.refuse_misspelt({"format", "name", "units", "links", "comment", "calibration"});
   Platform p;
   p.name = root.string_or("name", "");
   for (auto it = j.begin(); it != j.end(); ++it)
@@ -117,7 +127,9 @@ Platform Platform::from_json(const json& j, const std::string& where) {
     s.id = u.at("id").get_string();
     s.kind = u.at("kind").get_string();
     s.memory = u.at("memory").get_string();
-    s.threads = int(u.int_or("threads", 1));
+    const long long threads = u.int_or("threads", 1);
+    if (threads > kMaxThreads || threads < -kMaxThreads) u.at("threads").fail(fmt::format("threads in [1, {}]", kMaxThreads));
+    s.threads = int(threads);
     if (u.has("power_w")) {
       JsonView pw = u.at("power_w");
       if (pw.value().is_number()) {

@@ -13,6 +13,13 @@
 
 namespace adequa {
 
+// Bounds of a platform's numbers (issue 23): a bandwidth of 1e-320 passed "> 0" and made every
+// transfer time inf; threads of 4294967297 wrapped to 1.
+inline constexpr int kMaxThreads = 4096;
+inline constexpr double kMinBandwidthGbps = 1e-9;  // 1 byte/s
+inline constexpr double kMaxBandwidthGbps = 1e9;
+inline constexpr double kMaxLatencyUs = 1e9;       // 1000 s
+
 struct UnitSpec {
   std::string id, kind, memory;
   int threads = 1;                 // worker threads (cpu_pool)

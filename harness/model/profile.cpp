@@ -1,5 +1,7 @@
 #include "harness/model/profile.hpp"
 
+#include <algorithm>
+
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
 
@@ -54,7 +56,12 @@ Profile Profile::from_json(const json& j, const std::string& where) {
   if (root.has("events")) {
     JsonView ev = root.at("events");
     ev.require_array();
-    for (std::size_t i = 0; i < ev.size(); ++i) p.events.push_back(ev.at(i).get_string());
+    for (std::size_t i = 0; i < ev.size(); ++i) {
+      std::string name = ev.at(i).get_string();
+      if (std::find(p.events.begin(), p.events.end(), name) != p.events.end())
+        throw InputError(ev.at(i).where(), "event \"" + name + "\" a second time", "each event named once");
+      p.events.push_back(std::move(name));
+    }
   }
   if (root.has("meta")) p.meta = root.at("meta").value();
   JsonView bl = root.at("blocks");
@@ -75,12 +82,14 @@ Profile Profile::from_json(const json& j, const std::string& where) {
           if (e.value().is_number()) {
             te.mean = e.get_number();
             if (te.mean < 0) e.fail("a time >= 0");
+            if (te.mean > kMaxTimeMs) e.get_number_in(0, kMaxTimeMs, "a time in ms");
             te.n = 1;
           } else {
             e.require_object();
             te.mean = e.at("mean").get_number();
             if (te.mean < 0) e.at("mean").fail("a time >= 0");
-            te.std = e.number_or("std", 0.0);
+            if (te.mean > kMaxTimeMs) e.at("mean").get_number_in(0, kMaxTimeMs, "a time in ms");
+            if (e.has("std")) te.std = e.at("std").get_number_in(0, kMaxTimeMs, "a standard deviation in ms");
             long long n = e.int_or("n", 1);
             if (n < 0) e.at("n").fail("a count >= 0");
             te.n = std::size_t(n);

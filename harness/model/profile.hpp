@@ -16,6 +16,10 @@
 
 namespace adequa {
 
+// The longest block time a profile may give (about 11.6 days a frame): times of 1.7e308 passed and
+// summed to inf in the partitioner's model (issue 23).
+inline constexpr double kMaxTimeMs = 1e9;
+
 struct TimeEstimate {
   double mean = 0, std = 0;
   std::size_t n = 0;

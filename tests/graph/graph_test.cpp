@@ -205,3 +205,53 @@ TEST(Profile, RoundTripAndBareNumbers) {
   EXPECT_NE(error_of([&] { Profile::from_json(j, "p.json"); }).find("p.json: blocks.FB1.time_ms.cpu: found number -1, expected a time >= 0"),
             std::string::npos);
 }
+
+// Issue 23: the validator's cycle search was recursive and a 50 000-block chain overflowed the stack.
+TEST(Graph, LongChainsValidateAndLongCyclesAreNamed) {
+  constexpr int n = 50000;
+  Graph g;
+  for (int i = 0; i < n; ++i) g.add_block({.id = "B" + std::to_string(i), .kinds = {"cpu"}});
+  for (int i = 0; i + 1 < n; ++i) g.connect("B" + std::to_string(i), "out", "B" + std::to_string(i + 1), "in", 8);
+  EXPECT_NO_THROW(g.validate("chain"));
+  EXPECT_EQ(g.topological_order().size(), std::size_t(n));
+  g.connect("B" + std::to_string(n - 1), "out", "B0", "in", 8);
+  std::string e = error_of([&] { g.validate("chain"); });
+  EXPECT_NE(e.find("a cycle B0 -> B1 -> B2"), std::string::npos) << e.substr(0, 300);
+  EXPECT_LT(e.size(), 1000u) << "the cycle is abbreviated";
+}
+
+TEST(Graph, NumbersOutsideTheirBoundsAreRefused) {
+  auto load = [](const std::string& text) { return error_of([&] { Graph::from_json(parse_json(text, "g.json"), "g.json"); }); };
+  const std::string head = R"({"format": "adequa.graph/1", "blocks": [{"id": "A", "kinds": ["cpu"])";
+  const std::string tail = R"(}, {"id": "B", "kinds": ["cpu"]}], "edges": [{"from": "A", "to": "B", "bytes": 8}]})";
+  EXPECT_NE(load(head + R"(, "params": {"flops": 1e30})" + tail).find("params.flops: found number 1e+30"), std::string::npos);
+  EXPECT_NE(load(head + R"(, "params": {"stream_bytes": "lots"})" + tail).find("params.stream_bytes: found string \"lots\""), std::string::npos);
+  EXPECT_NE(load(head + R"(, "params": {"flops": 18446744073709551615})" + tail).find("params.flops"), std::string::npos);
+  EXPECT_NE(load(head + R"(, "params": {"spin_us": -1})" + tail).find("params.spin_us"), std::string::npos);
+  EXPECT_EQ(load(head + R"(, "params": {"flops": 1000, "stream_bytes": 64, "spin_us": {"cpu": 5}})" + tail), "");
+  const std::string blocks = R"({"format": "adequa.graph/1", "blocks": [{"id": "A", "kinds": ["cpu"]}, {"id": "B", "kinds": ["cpu"]}], "edges": [)";
+  EXPECT_NE(load(blocks + R"({"from": "A", "to": "B", "bytes": 4611686018427387904}]})").find("edges[0].bytes"), std::string::npos);
+  EXPECT_NE(load(blocks + R"({"from": "A", "to": "B", "bytes": 8, "delay": 4294967296}]})").find("edges[0].delay"), std::string::npos);
+  for (const char* id : {"A\\\"B", "A,B", "A\\nB", "A\\\\B"})
+    EXPECT_NE(load(std::string(R"({"format": "adequa.graph/1", "blocks": [{"id": ")") + id + R"(", "kinds": ["cpu"]}], "edges": []})")
+                  .find("blocks[0].id: found block id"),
+              std::string::npos)
+        << id;
+}
+
+TEST(Json, DepthDuplicateKeysAndRangesAreChecked) {
+  auto err = [](const std::string& text) { return error_of([&] { parse_json(text, "x.json"); }); };
+  EXPECT_EQ(err(std::string(kJsonMaxDepth, '[') + std::string(kJsonMaxDepth, ']')), "");
+  EXPECT_NE(err(std::string(kJsonMaxDepth + 1, '[') + std::string(kJsonMaxDepth + 1, ']')).find("nested deeper than 128 levels"), std::string::npos);
+  EXPECT_NE(err(std::string(200000, '{')).find("nested deeper"), std::string::npos);
+  EXPECT_NE(err("{\n\"a\": 1,\n\"a\": 2}").find("x.json:3: found the key \"a\" a second time"), std::string::npos);
+  EXPECT_NE(err(R"({"a": {"b": 1, "\u0062": 2}})").find("key \"b\" a second time"), std::string::npos);
+  EXPECT_EQ(err(R"({"a": {"b": 1}, "b": {"a": "\"a\""}, "c": ["a", "a"]})"), "") << "same keys in different objects, strings that look like keys";
+  json j = parse_json(R"({"n": 4294967297, "u": 18446744073709551615, "f": 2.5, "big": 1e30})", "x.json");
+  JsonView v(j, "x.json");
+  EXPECT_NE(error_of([&] { v.at("n").get_int_in(1, 4096, "threads"); }).find("x.json: n: found number 4294967297, expected threads in [1, 4096]"), std::string::npos);
+  EXPECT_NE(error_of([&] { v.at("u").get_int(); }).find("expected an integer below 2^63"), std::string::npos);
+  EXPECT_NE(error_of([&] { v.at("f").get_int_in(0, 10, "a count"); }).find("expected a count in [0, 10]"), std::string::npos);
+  EXPECT_NE(error_of([&] { v.at("big").get_number_in(0, 1e9, "a time"); }).find("found number 1e+30"), std::string::npos);
+  EXPECT_EQ(v.at("n").get_int_in(0, 1LL << 40, "n"), 4294967297LL);
+}

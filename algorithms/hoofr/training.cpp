@@ -1,19 +1,29 @@
 #include "algorithms/hoofr/training.hpp"
 
+#include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "algorithms/hoofr/slam.hpp"
+#include "harness/data/io.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/hash.hpp"
 
 namespace adequa::hoofr {
 
+namespace {
+constexpr int kMinTrainingSide = 64;
+}  // namespace
+
 std::vector<cv::Mat> load_training_images(const std::vector<std::filesystem::path>& files, bool augment) {
   std::vector<cv::Mat> out;
   for (const auto& f : files) {
-    cv::Mat im = cv::imread(f.string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat im = read_image_checked(f, cv::IMREAD_GRAYSCALE);
     if (im.empty()) throw InputError(f.string(), "a file OpenCV cannot read as an image", "a PNG or JPEG image");
+    // The pyramid and the descriptor pattern need room: a 1x1 image reached an OpenCV assertion.
+    if (im.cols < kMinTrainingSide || im.rows < kMinTrainingSide)
+      throw InputError(f.string(), fmt::format("an image of {}x{} pixels", im.cols, im.rows),
+                       fmt::format("a training image of at least {}x{} pixels", kMinTrainingSide, kMinTrainingSide));
     out.push_back(im);
     if (!augment) continue;
     for (int code : {cv::ROTATE_90_CLOCKWISE, cv::ROTATE_180, cv::ROTATE_90_COUNTERCLOCKWISE}) {

@@ -7,6 +7,7 @@
 #include "algorithms/hoofr/features_eval.hpp"
 #include "algorithms/hoofr/pair_table.hpp"
 #include "algorithms/hoofr/training.hpp"
+#include "harness/data/io.hpp"
 #include "harness/cli/command.hpp"
 #include "harness/util/error.hpp"
 #include "harness/util/fs.hpp"
@@ -122,7 +123,7 @@ void hoofr_commands(CLI::App& app) {
     c->add_option("--nfeatures", *n, "Feature budget for both extractors")->check(CLI::Range(10, 100000));
     c->add_flag("--json", *as_json, "Print the results as JSON");
     c->callback([=] {
-      const cv::Mat i1 = cv::imread(*a, cv::IMREAD_GRAYSCALE), i2 = cv::imread(*b, cv::IMREAD_GRAYSCALE);
+      const cv::Mat i1 = read_image_checked(*a, cv::IMREAD_GRAYSCALE), i2 = read_image_checked(*b, cv::IMREAD_GRAYSCALE);
       if (i1.empty()) throw InputError(*a, "a file OpenCV cannot read", "an image");
       if (i2.empty()) throw InputError(*b, "a file OpenCV cannot read", "an image");
       const Eigen::Matrix3d H = hoofr::read_homography(*hpath);

@@ -2,8 +2,12 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <charconv>
+#include <cstdio>
+#include <memory>
 #include <cmath>
+#include <Eigen/Dense>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -61,6 +65,10 @@ std::vector<std::string> split_comma(const std::string& s) {
 
 std::string where_line(const fs::path& path, int line) { return fmt::format("{}:{}", path.string(), line); }
 
+// KITTI's poses are printed with 6-7 significant digits: their rotations are orthonormal to about
+// 1e-6; a tolerance well above that and well below any real distortion.
+constexpr double kRotationTolerance = 1e-3;
+
 }  // namespace
 
 int CsvTable::column(const std::string& name) const {
@@ -115,6 +123,7 @@ StereoCalibration make_stereo_calibration(double fx, double fy, double cx, doubl
 StereoCalibration read_kitti_calibration(const fs::path& path) {
   auto lines = split_lines(read_text_file(path));
   bool have0 = false, have1 = false;
+  int line0 = 0, line1 = 0;
   Pose34 P0, P1;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     std::string l = trim(lines[i]);
@@ -126,6 +135,11 @@ StereoCalibration read_kitti_calibration(const fs::path& path) {
     std::string key = trim(l.substr(0, colon));
     auto toks = split_ws(l.substr(colon + 1));
     if (key != "P0" && key != "P1") continue;  // P2, P3, Tr and others are not needed here
+    // A second P0 or P1 replaced the first silently (issue 23).
+    if ((key == "P0" && have0) || (key == "P1" && have1))
+      throw InputError(where_line(path, ln), fmt::format("a second {} line (the first is line {})", key, key == "P0" ? line0 : line1),
+                       "one " + key + " line");
+    (key == "P0" ? line0 : line1) = ln;
     if (toks.size() != 12)
       throw InputError(where_line(path, ln), fmt::format("{} numbers after {}", toks.size(), key), "12 numbers (a 3x4 matrix, row-major)");
     Pose34& P = key == "P0" ? P0 : P1;
@@ -177,6 +191,9 @@ std::vector<double> read_kitti_times(const fs::path& path) {
     double v;
     if (!parse_double(l, v))
       throw InputError(where_line(path, static_cast<int>(i) + 1), "\"" + l.substr(0, 40) + "\"", "one timestamp in seconds per line");
+    if (!t.empty() && !(v > t.back()))
+      throw InputError(where_line(path, static_cast<int>(i) + 1), fmt::format("time {}", v),
+                       fmt::format("a time after the previous line's {} (timestamps strictly increasing)", t.back()));
     t.push_back(v);
   }
   return t;
@@ -199,6 +216,13 @@ std::vector<Pose34> read_kitti_poses(const fs::path& path) {
         throw InputError(where_line(path, ln), fmt::format("\"{}\" (number {})", toks[k], k + 1), "a finite number");
       P(k / 4, k % 4) = v;
     }
+    // The left 3x3 block must be a rotation: orthonormal with determinant +1 (a scaled or
+    // sheared matrix passed and skewed every error computed from it).
+    const Eigen::Matrix3d R = P.leftCols<3>();
+    const double off = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    if (!(off <= kRotationTolerance) || !(R.determinant() > 0))
+      throw InputError(where_line(path, ln), fmt::format("a rotation part with max |R^T R - I| = {:.3g} and determinant {:.3g}", off, R.determinant()),
+                       fmt::format("a rotation matrix (orthonormal within {}, determinant +1)", kRotationTolerance));
     poses.push_back(P);
   }
   return poses;
@@ -211,20 +235,112 @@ std::string format_kitti_pose(const Pose34& p) {
   return out;
 }
 
+namespace {
+
+std::uint32_t be16(const unsigned char* p) { return (std::uint32_t(p[0]) << 8) | p[1]; }
+std::uint32_t be32(const unsigned char* p) { return (be16(p) << 16) | be16(p + 2); }
+
+// Width and height from a PNG, JPEG or PNM header without decoding; false for other formats or a
+// header too short to say (the decoder then judges the file).
+bool header_size(std::FILE* f, std::string& kind, std::uint64_t& w, std::uint64_t& h) {
+  unsigned char b[32] = {};
+  const std::size_t n = std::fread(b, 1, sizeof b, f);
+  static const unsigned char png[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (n >= 24 && std::equal(png, png + 8, b) && std::equal(b + 12, b + 16, "IHDR")) {
+    kind = "PNG";
+    w = be32(b + 16);
+    h = be32(b + 20);
+    return true;
+  }
+  if (n >= 4 && b[0] == 0xff && b[1] == 0xd8) {
+    // JPEG: walk the segments to the first start-of-frame marker (C0-CF except C4, C8, CC).
+    long pos = 2;
+    for (int k = 0; k < 1000; ++k) {
+      unsigned char m[9];
+      if (std::fseek(f, pos, SEEK_SET) != 0 || std::fread(m, 1, 4, f) != 4 || m[0] != 0xff) return false;
+      const unsigned char t = m[1];
+      if (t >= 0xc0 && t <= 0xcf && t != 0xc4 && t != 0xc8 && t != 0xcc) {
+        if (std::fread(m + 4, 1, 5, f) != 5) return false;
+        kind = "JPEG";
+        h = be16(m + 5);
+        w = be16(m + 7);
+        return true;
+      }
+      if (t == 0xd9 || t == 0xda) return false;
+      pos += 2 + long(be16(m + 2));
+    }
+    return false;
+  }
+  if (n >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') {
+    // PNM: magic, then width and height as decimal tokens; '#' comments to the end of a line.
+    std::fseek(f, 2, SEEK_SET);
+    std::uint64_t v[2] = {0, 0};
+    for (int k = 0; k < 2; ++k) {
+      int c = std::fgetc(f);
+      while (c != EOF && (std::isspace(c) || c == '#')) {
+        if (c == '#')
+          while (c != EOF && c != '\n') c = std::fgetc(f);
+        c = std::fgetc(f);
+      }
+      int digits = 0;
+      while (c != EOF && std::isdigit(c) && digits < 12) {
+        v[k] = v[k] * 10 + std::uint64_t(c - '0');
+        ++digits;
+        c = std::fgetc(f);
+      }
+      if (digits == 0) return false;
+    }
+    kind = "PNM";
+    w = v[0];
+    h = v[1];
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+void check_image_header(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError(path.string(), "no such file", "an image file");
+  if (!fs::is_regular_file(path, ec)) throw InputError(path.string(), "not a regular file", "an image file");
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!f) throw InputError(path.string(), "an unreadable file", "a readable image file");
+  std::string kind;
+  std::uint64_t w = 0, h = 0;
+  if (!header_size(f.get(), kind, w, h)) return;
+  if (w == 0 || h == 0 || w > kMaxImageSide || h > kMaxImageSide || w * h > kMaxImagePixels)
+    throw InputError(path.string(), fmt::format("a {} header claiming {}x{} pixels", kind, w, h),
+                     fmt::format("an image of at least 1x1 and at most {} pixels on a side and {} pixels in all", kMaxImageSide, kMaxImagePixels));
+}
+
+cv::Mat read_image_checked(const fs::path& path, int flags) {
+  check_image_header(path);
+  try {
+    return cv::imread(path.string(), flags);
+  } catch (const cv::Exception& e) {
+    throw InputError(path.string(), "an image OpenCV cannot decode (" + std::string(e.err) + ")", "a PNG/JPEG image OpenCV can decode");
+  }
+}
+
 cv::Mat load_grey_image(const fs::path& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path.string(), "no such file", "an image file");
-  cv::Mat img = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  cv::Mat img = read_image_checked(path, cv::IMREAD_UNCHANGED);
   if (img.empty()) throw InputError(path.string(), "an unreadable or corrupt image", "a PNG/JPEG image OpenCV can decode");
-  if (img.depth() != CV_8U) {
-    if (img.depth() == CV_16U) {
-      img.convertTo(img, CV_8U, 1.0 / 257.0);
-    } else {
-      throw InputError(path.string(), "an image of depth " + std::to_string(img.depth()), "an 8-bit or 16-bit image");
+  try {
+    if (img.depth() != CV_8U) {
+      if (img.depth() == CV_16U) {
+        img.convertTo(img, CV_8U, 1.0 / 257.0);
+      } else {
+        throw InputError(path.string(), "an image of depth " + std::to_string(img.depth()), "an 8-bit or 16-bit image");
+      }
     }
+    if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
+    else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
+  } catch (const cv::Exception& e) {
+    throw InputError(path.string(), "an image OpenCV cannot convert to grey (" + std::string(e.err) + ")", "a grey, BGR or BGRA image");
   }
-  if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-  else if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
   return img;
 }
 

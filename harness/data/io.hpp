@@ -2,6 +2,7 @@
 // Low-level readers shared by the dataset formats: numeric text tables with line numbers in their
 // errors, CSV with a required header, KITTI calibration / times / pose files, grey image loading.
 #include <Eigen/Core>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -38,6 +39,17 @@ std::vector<double> read_kitti_times(const std::filesystem::path& path);
 // KITTI poses: one 3x4 row-major matrix (12 numbers) per line.
 std::vector<Pose34> read_kitti_poses(const std::filesystem::path& path);
 std::string format_kitti_pose(const Pose34& p);
+
+// Image size limits, checked from the header before decoding (issue 23: a PNG claiming 60000x60000
+// reached an OpenCV assertion).
+inline constexpr std::uint64_t kMaxImageSide = 32768;
+inline constexpr std::uint64_t kMaxImagePixels = std::uint64_t(1) << 28;  // 16384 x 16384
+// InputError naming the file when a PNG, JPEG or PNM header gives a size of 0 or beyond the limits
+// (other formats are left to the decoder).
+void check_image_header(const std::filesystem::path& path);
+// cv::imread after check_image_header, OpenCV's exceptions turned into InputError naming the file
+// (an empty Mat for a file OpenCV cannot read, as imread returns).
+cv::Mat read_image_checked(const std::filesystem::path& path, int flags);
 
 // 8-bit grey image; InputError naming the file when missing or unreadable. Colour files are
 // converted to grey.

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <map>
 #include <opencv2/imgproc.hpp>
 
@@ -27,7 +28,11 @@ std::vector<fs::path> list_numbered_images(const fs::path& dir, bool allow_gaps,
     if (ext != ".png" && ext != ".jpg" && ext != ".jpeg" && ext != ".pgm") continue;
     std::string stem = e.path().stem().string();
     if (stem.empty() || !std::all_of(stem.begin(), stem.end(), [](unsigned char c) { return std::isdigit(c); })) continue;
-    found[std::stoll(stem)] = e.path();
+    long long k = 0;
+    auto [end, err] = std::from_chars(stem.data(), stem.data() + stem.size(), k);
+    if (err != std::errc() || end != stem.data() + stem.size() || k > 99999999)
+      throw InputError(e.path().string(), "frame number " + stem, "frames numbered from 000000 (at most 99999999)");
+    found[k] = e.path();
   }
   if (ec) throw InputError(dir.string(), "an unreadable folder (" + ec.message() + ")", "a readable image folder");
   std::vector<fs::path> out;

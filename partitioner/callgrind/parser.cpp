@@ -5,6 +5,7 @@
 #include "partitioner/callgrind/parser.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cctype>
 #include <climits>
 #include <cstdio>
@@ -13,6 +14,7 @@
 #include <regex>
 
 #include "harness/util/error.hpp"
+#include "harness/util/signal.hpp"
 
 namespace adequa::callgrind {
 
@@ -203,6 +205,7 @@ class Reader {
     after_totals_ = false;
     body_ = false;
     part_ = Part{};
+    part_total_.clear();
     part_.info.file = where_;
     part_.info.first_line = lineno_;
     part_.info.creator = creator_;
@@ -348,7 +351,11 @@ class Reader {
     std::fill(costs_.begin(), costs_.end(), 0);
     std::size_t n = costs(s, "a cost line");
     std::uint64_t* self = part_.table.functions[fn_].self.data();
-    for (std::size_t i = 0; i < n; ++i) self[i] += costs_[i];
+    // Self costs and the part's total must not wrap at 2^64 (a wrapped total "matched" totals:).
+    if (part_total_.size() != costs_.size()) part_total_.assign(costs_.size(), 0);
+    for (std::size_t i = 0; i < n; ++i)
+      if (__builtin_add_overflow(self[i], costs_[i], &self[i]) || __builtin_add_overflow(part_total_[i], costs_[i], &part_total_[i]))
+        fail(lineno_, "costs of event " + part_.table.events[i] + " summing beyond 2^64 - 1", "costs that fit an unsigned 64-bit count");
   }
 
   void follow_up(std::string_view s) {
@@ -548,6 +555,9 @@ class Reader {
         i = j;
       }
       if (ev.empty()) fail(lineno_, "an empty 'events:' line", "the names of the cost columns");
+      for (std::size_t a = 0; a < ev.size(); ++a)
+        for (std::size_t b = 0; b < a; ++b)
+          if (ev[a] == ev[b]) fail(lineno_, "event " + ev[a] + " named twice on the 'events:' line", "each cost column named once");
       part_.table.events = ev;
       costs_.assign(ev.size(), 0);
       have_events_ = true;
@@ -562,6 +572,7 @@ class Reader {
   const PartSink& sink_;
   ParseOptions opt_;
   std::size_t lineno_ = 0, meaningful_ = 0, totals_line_ = 0, emitted_ = 0;
+  Costs part_total_;  // sum of the self costs of the open part, checked for overflow
   bool seen_callgrind_ = false, open_ = false, after_totals_ = false, body_ = false, have_events_ = false;
   std::string creator_, cmd_, version_;
   std::uint64_t pid_ = 0;
@@ -600,12 +611,16 @@ void parse_text(std::string_view text, const std::string& where, const PartSink&
 }
 
 void parse_file(const std::filesystem::path& path, const PartSink& sink, const ParseOptions& opt) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw InputError(path.string(), "not a regular file (a FIFO, device or folder)", "a callgrind file");
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), &std::fclose);
   if (!f) throw InputError(path.string(), "a file that cannot be opened (" + std::string(std::strerror(errno)) + ")", "a readable callgrind file");
   Reader r(path.string(), sink, opt);
   std::string buf;
   std::size_t keep = 0;  // bytes of an incomplete line carried over from the previous chunk
   for (;;) {
+    check_interrupt();
     buf.resize(keep + kChunk);
     std::size_t n = std::fread(buf.data() + keep, 1, kChunk, f.get());
     if (n == 0) break;
@@ -636,7 +651,19 @@ std::vector<std::filesystem::path> profile_files(const std::filesystem::path& ba
       std::string name = e.path().filename().string();
       if (!e.is_regular_file() || !std::regex_match(name, m, re)) continue;
       if (e.file_size() == 0) continue;  // the empty base file of --separate-threads=yes (§11)
-      found.push_back({m[1].matched ? std::stol(m[1].str()) : LONG_MAX, m[2].matched ? std::stol(m[2].str()) : 0, e.path()});
+      // A part or thread number beyond a long (cg.out.99999999999999999999) threw std::out_of_range.
+      long part = LONG_MAX, thread = 0;
+      for (int g : {1, 2}) {
+        if (!m[g].matched) continue;
+        const std::string digits = m[g].str();
+        long v = 0;
+        auto [end, err] = std::from_chars(digits.data(), digits.data() + digits.size(), v);
+        if (err != std::errc() || end != digits.data() + digits.size())
+          throw InputError(e.path().string(), std::string("a ") + (g == 1 ? "part" : "thread") + " number " + digits + " beside " + base.string(),
+                           "the part and thread numbers callgrind gives its files (below 2^63)");
+        (g == 1 ? part : thread) = v;
+      }
+      found.push_back({part, thread, e.path()});
     }
   }
   std::sort(found.begin(), found.end(), [](const Entry& a, const Entry& b) { return std::tie(a.part, a.thread) < std::tie(b.part, b.thread); });

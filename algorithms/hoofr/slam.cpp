@@ -24,15 +24,18 @@ HoofrOptions HoofrOptions::from_json(const json& extra) {
                 "loop_min_inliers"});
   o.extractor = v.string_or("extractor", o.extractor);
   if (o.extractor != "hoofr" && o.extractor != "orb") v.at("extractor").fail("\"hoofr\" or \"orb\"");
-  o.extraction.nfeatures = int(v.int_or("nfeatures", o.extraction.nfeatures));
-  if (o.extraction.nfeatures < 10) v.at("nfeatures").fail("at least 10 features");
-  o.extraction.fast_threshold = int(v.int_or("fast_threshold", o.extraction.fast_threshold));
+  // Every integer within the bound it is used at (issue 23: a silent wrap of int(4294967306) is 10).
+  auto int_in = [&](const char* key, int dflt, long long lo, long long hi, const char* what) {
+    return v.has(key) ? int(v.at(key).get_int_in(lo, hi, what)) : dflt;
+  };
+  o.extraction.nfeatures = int_in("nfeatures", o.extraction.nfeatures, 10, 100000, "a feature count");
+  o.extraction.fast_threshold = int_in("fast_threshold", o.extraction.fast_threshold, 1, 255, "a FAST threshold (grey levels)");
   o.extraction.bucketing = v.bool_or("bucketing", false);
   o.pairs = v.string_or("pairs", "");
   o.vocabulary = v.string_or("vocabulary", "");
-  o.max_frames = v.int_or("frames", -1);
-  o.tracking.min_inliers = int(v.int_or("min_inliers", o.tracking.min_inliers));
-  o.loop.min_inliers = int(v.int_or("loop_min_inliers", o.loop.min_inliers));
+  o.max_frames = v.has("frames") ? v.at("frames").get_int_in(1, 1LL << 40, "a frame count") : -1;
+  o.tracking.min_inliers = int_in("min_inliers", o.tracking.min_inliers, 1, 100000, "an inlier count");
+  o.loop.min_inliers = int_in("loop_min_inliers", o.loop.min_inliers, 1, 100000, "an inlier count");
   return o;
 }
 
@@ -251,7 +254,12 @@ std::unique_ptr<FeatureExtractor> make_extractor(const std::string& kind, const 
 }
 
 HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) : opts_(std::move(opts)), dataset_(std::move(dataset)) {
-  if (!dataset_) throw InputError("hoofr", "no dataset", "--dataset DIR (a KITTI-layout folder)");
+  if (!dataset_) {
+    // Only the graph (`graph show` without --dataset): edges sized for a KITTI image.
+    build_graph(kNominalWidth * kNominalHeight);
+    graph_.name = "hoofr (edges for a 1241x376 KITTI image; --dataset sizes them)";
+    return;
+  }
   const auto calib = dataset_->calibration();
   if (!calib || calib->fx <= 0 || calib->baseline <= 0)
     throw InputError((std::filesystem::path(dataset_->path()) / "calib.txt").string(), calib ? "a calibration without a stereo baseline" : "no calibration",
@@ -269,9 +277,12 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
     vocabulary_ = std::make_shared<Vocabulary>(Vocabulary::load(opts_.vocabulary.empty() ? default_vocabulary_path() : std::filesystem::path(opts_.vocabulary)));
   log_ = std::make_shared<RunLog>();
 
+  build_graph(std::uint64_t(dataset_->frame(0).left.total()));
+}
+
+void HoofrSlam::build_graph(std::uint64_t image_pixels) {
   // The graph of hoofr.md §3.3, with nominal bytes for N features at the dataset's image size.
-  const Frame f0 = dataset_->frame(0);
-  const std::uint64_t img = sizeof(ImageHeader) + std::uint64_t(f0.left.total());
+  const std::uint64_t img = sizeof(ImageHeader) + image_pixels;
   const std::uint64_t feat = feature_bytes(std::size_t(opts_.extraction.nfeatures));
   const std::uint64_t kf = keyframe_bytes(std::size_t(opts_.extraction.nfeatures), std::size_t(opts_.extraction.nfeatures) / 2);
   const double kf_rate = 1.0 / opts_.tracking.keyframe_interval;
@@ -332,6 +343,7 @@ HoofrSlam::HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset) 
 }
 
 std::int64_t HoofrSlam::frames_available() const {
+  if (!dataset_) return 0;
   const auto n = std::int64_t(dataset_->size());
   return opts_.max_frames >= 0 ? std::min(n, opts_.max_frames) : n;
 }

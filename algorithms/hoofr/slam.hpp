@@ -58,7 +58,8 @@ struct RunLog {
 
 class HoofrSlam final : public Algorithm {
  public:
-  // dataset: a stereo dataset with calibration (InputError naming calib.txt otherwise).
+  // dataset: a stereo dataset with calibration (InputError naming calib.txt otherwise); null for
+  // the graph only (AlgorithmOptions::graph_only), its edges sized for a KITTI image.
   HoofrSlam(HoofrOptions opts, std::shared_ptr<const Dataset> dataset);
   const Graph& graph() const override { return graph_; }
   std::int64_t frames_available() const override;
@@ -77,6 +78,8 @@ class HoofrSlam final : public Algorithm {
   const Camera& camera() const { return cam_; }
 
  private:
+  static constexpr std::uint64_t kNominalWidth = 1241, kNominalHeight = 376;  // KITTI's left camera
+  void build_graph(std::uint64_t image_pixels);
   HoofrOptions opts_;
   std::shared_ptr<const Dataset> dataset_;
   Camera cam_;

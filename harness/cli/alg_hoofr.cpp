@@ -10,7 +10,7 @@ const bool registered = [] {
   adequa::AlgorithmRegistry::instance().add(
       {"hoofr", "HOOFR-SLAM: Extraction (HOOFR or ORB), Mapping, Loop detection, Map processing; KITTI-layout stereo",
        [](const adequa::AlgorithmOptions& o) -> std::unique_ptr<adequa::Algorithm> {
-         if (o.dataset.empty()) throw adequa::InputError("--algorithm hoofr", "no --dataset", "--dataset DIR, a KITTI-layout folder");
+         if (o.dataset.empty() && !o.graph_only) throw adequa::InputError("--algorithm hoofr", "no --dataset", "--dataset DIR, a KITTI-layout folder");
          adequa::json extra = o.extra;
          if (!o.preset.empty()) {
            // A preset is a JSON file of the same keys as --set (HoofrOptions::from_json).
@@ -19,7 +19,8 @@ const bool registered = [] {
            for (auto& [k, v] : p.items())
              if (!extra.contains(k)) extra[k] = v;
          }
-         std::shared_ptr<const adequa::Dataset> ds = adequa::open_dataset(o.dataset);
+         std::shared_ptr<const adequa::Dataset> ds;
+         if (!o.dataset.empty()) ds = adequa::open_dataset(o.dataset);
          return std::make_unique<adequa::hoofr::HoofrSlam>(adequa::hoofr::HoofrOptions::from_json(extra), ds);
        }});
   return true;

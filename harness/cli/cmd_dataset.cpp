@@ -2,7 +2,10 @@
 #include <iostream>
 #include <memory>
 
+#include <fmt/format.h>
+
 #include "harness/cli/command.hpp"
+#include "harness/cli/common.hpp"
 #include "harness/data/dataset.hpp"
 #include "harness/data/info.hpp"
 #include "harness/data/synth/generate.hpp"
@@ -31,9 +34,8 @@ void register_dataset(CLI::App& app) {
   {
     auto* c = ds->add_subcommand("synth", "Render a synthetic street world driven for several laps (stereo KITTI layout or panoramic)");
     struct Args {
-      std::string kind = "stereo", lighting = "laps", route = "block", noise, out;
+      std::string kind = "stereo", lighting = "laps", route = "block", noise, out, seed = "1";
       int frames = 0, laps = 1, width = 0, height = 0;
-      unsigned long long seed = 1;
       double speed = 0, rate = 10, sensor_noise = 1.0;
       bool force = false, json = false, quiet = false;
     };
@@ -55,12 +57,20 @@ void register_dataset(CLI::App& app) {
     c->add_flag("--force", a->force, "Replace an existing output folder");
     c->add_flag("--quiet", a->quiet, "No progress bar");
     c->add_flag("--json", a->json, "Print meta.json on standard output");
-    c->callback([a] {
+    c->callback([a, c] {
+      // 0 stood for "the default" and a negative seed wrapped (issue 23): a flag that is given must
+      // hold a value in its range.
+      if (c->count("--frames") && a->frames < 1) throw InputError("--frames", std::to_string(a->frames), "a frame count >= 1 (leave --frames out for the lap length)");
+      if (c->count("--width") && a->width < 1) throw InputError("--width", std::to_string(a->width), "an image width in [32, 8192]");
+      if (c->count("--height") && a->height < 1) throw InputError("--height", std::to_string(a->height), "an image height in [16, 4096]");
+      if (c->count("--speed") && !(a->speed > 0)) throw InputError("--speed", fmt::format("{}", a->speed), "a speed in (0, 100) m/s");
+      if (!(a->rate > 0 && a->rate <= 1000)) throw InputError("--rate", fmt::format("{}", a->rate), "a frame rate in (0, 1000] Hz");
+      if (!(a->sensor_noise >= 0 && a->sensor_noise <= 255)) throw InputError("--sensor-noise", fmt::format("{}", a->sensor_noise), "a standard deviation in [0, 255] grey levels");
       synthworld::SynthOptions o;
       o.kind = synthworld::parse_rig_kind(a->kind);
       o.frames = a->frames;
       o.laps = a->laps;
-      o.seed = a->seed;
+      o.seed = parse_seed("--seed", a->seed);
       if (a->speed != 0) o.speed = a->speed;
       o.lighting = a->lighting;
       o.route = synthworld::parse_route_kind(a->route);

@@ -62,9 +62,11 @@ void register_eval(CLI::App& app) {
     o.loop_radius = a->loop_radius;
     if (!a->plot.empty()) a->plot = check_output_file(a->plot, "--plot").string();
     json r = eval::evaluate(o);
+    bool plot_failed = false;
     if (!a->plot.empty()) {
       if (!r.contains("plot")) throw InputError("--plot", "no trajectory estimate", "--est to plot");
-      r["plot_file"] = run_plot("trajectory", eval::plot_data(r), a->plot) ? json(a->plot) : json(nullptr);
+      plot_failed = !run_plot("trajectory", eval::plot_data(r), a->plot);
+      r["plot_file"] = plot_failed ? json(nullptr) : json(a->plot);
     }
     if (a->json) {
       json out = r;
@@ -73,6 +75,8 @@ void register_eval(CLI::App& app) {
     } else {
       std::cout << eval::format_report(r);
     }
+    // The evaluation is printed, but the plot asked for is not there: not a success (issue 23).
+    if (plot_failed) throw ResultFailure("--plot " + a->plot + ": the plot was not drawn (see the message above)");
   });
 }
 

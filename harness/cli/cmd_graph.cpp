@@ -38,13 +38,15 @@ void register_graph(CLI::App& app) {
     auto* c = graph->add_subcommand("synth", "Make a random layered DAG of calibrated compute/memory blocks");
     auto o = std::make_shared<synth::SynthOptions>();
     auto out = std::make_shared<std::string>();
-    c->add_option("--blocks", o->blocks, "Number of blocks")->required()->check(CLI::Range(1, 1000000));
-    c->add_option("--seed", o->seed, "Random seed");
+    auto seed = std::make_shared<std::string>("1");
+    c->add_option("--blocks", o->blocks, "Number of blocks")->required()->check(CLI::Range(1, synth::kMaxSynthBlocks));
+    c->add_option("--seed", *seed, "Random seed")->capture_default_str();
     c->add_option("--max-mflop", o->max_mflop, "Most MFLOP per block per frame")->check(CLI::PositiveNumber);
     c->add_option("--max-stream-mib", o->max_stream_mib, "Most MiB streamed per block per frame")->check(CLI::NonNegativeNumber);
     c->add_option("--max-edge-bytes", o->max_edge_bytes, "Largest edge, bytes per frame");
     c->add_option("--out", *out, "Write to FILE instead of standard output");
-    c->callback([o, out] {
+    c->callback([o, out, seed] {
+      o->seed = parse_seed("--seed", *seed);
       const std::string dst = out->empty() ? std::string() : check_output_file(*out).string();
       Graph g = synth::make_synthetic_graph(*o);
       if (dst.empty())
@@ -108,7 +110,7 @@ void register_graph(CLI::App& app) {
         for (const auto& n : AlgorithmRegistry::instance().names()) names += (names.empty() ? "" : ", ") + n;
         throw InputError("graph show", "no --algorithm", "--algorithm NAME (one of: " + names + ")");
       }
-      auto algo = args->create();
+      auto algo = args->create(/*graph_only=*/true);
       if (*js)
         print_json(algo->graph().to_json());
       else

@@ -101,7 +101,13 @@ void register_reproduce(CLI::App& app) {
   c->add_flag("--paper", a->paper, "Only the paper's own tables (recomputed) and the partitioner on its platforms");
   c->add_flag("--quiet", a->quiet, "No progress line (on a terminal it shows the step, run k/n and the time left overall)");
   c->add_flag("--json", a->json, "Print the reproduction summary as JSON");
-  c->callback([a] { run(*a); });
+  c->callback([a, c] {
+    // 0 meant "the plan's" (issue 23: --runs 0 ran 20 x 1000): a flag that is given must be in range.
+    if (c->count("--runs") && a->runs < 1) throw InputError("--runs", std::to_string(a->runs), "at least 1 run (leave --runs out for the plan's)");
+    if (c->count("--frames") && a->frames < 1) throw InputError("--frames", std::to_string(a->frames), "at least 1 frame (leave --frames out for the plan's)");
+    if (c->count("--warmup") && a->warmup < 0) throw InputError("--warmup", std::to_string(a->warmup), "0 or more frames (leave --warmup out for the plan's)");
+    run(*a);
+  });
 }
 
 }  // namespace

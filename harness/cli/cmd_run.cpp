@@ -19,7 +19,7 @@ struct RunArgs {
   AlgorithmArgs algo;
   std::string mapping, mode, platform, out, model = "sync";
   int runs = 1, depth = 2;
-  std::int64_t frames = 100, warmup = 0;
+  std::int64_t frames = -1, warmup = 0;  // frames -1: the whole dataset, or 100 for a graph
   bool json = false, no_trace = false, callgrind = false, quiet = false, resume = false, force_resume = false, force = false;
 };
 
@@ -53,7 +53,7 @@ void register_run(CLI::App& app) {
   c->add_option("--model", a->model, "Execution model: sync (the paper's) or async")->check(CLI::IsMember({"sync", "async"}));
   c->add_option("--depth", a->depth, "async: frames in flight");
   c->add_option("--runs", a->runs, "Repeat runs (the paper: 20)");
-  c->add_option("--frames", a->frames, "Measured frames per run (the paper: >= 1000)");
+  c->add_option("--frames", a->frames, "Measured frames per run (default: every frame of the dataset after --warmup; 100 for a graph)");
   c->add_option("--warmup", a->warmup, "Frames run before the measured ones in every run");
   c->add_option("--out", a->out, "Results folder (default results/<name>-<mode>)");
   c->add_flag("--json", a->json, "Print summary.json on standard output");
@@ -65,7 +65,7 @@ void register_run(CLI::App& app) {
               "--resume even when inputs differ from the kept runs' (the summary lists them under forced_resume)");
   c->add_flag("--force", a->force, "Write into a non-empty --out folder that holds no Adequa results");
   c->add_flag("--callgrind", a->callgrind, "Switch callgrind collection on inside blocks only (used by `adequa profile`)")->group("");
-  c->callback([a] {
+  c->callback([a, c] {
     if (a->mapping.empty() == a->mode.empty())
       throw InputError("adequa run", a->mapping.empty() ? "neither --mapping nor --mode" : "both --mapping and --mode",
                        "exactly one of --mapping FILE or --mode cpu|multicore|accel");
@@ -74,10 +74,24 @@ void register_run(CLI::App& app) {
     Mapping mapping = a->mapping.empty() ? mapping_for_mode(a->mode, *algo, platform) : Mapping::load(a->mapping);
     mapping.validate(algo->graph(), platform, a->mapping.empty() ? "--mode " + a->mode : a->mapping);
     require_executable(mapping, a->mapping.empty() ? "--mode " + a->mode : a->mapping);
+    // A dataset is measured whole unless --frames says otherwise, and a --frames the dataset cannot
+    // give is refused (issue 23: 100 of 2751 frames were measured without a word, and --frames 100
+    // on a 12-frame dataset became 12).
+    const std::int64_t avail = algo->frames_available();
+    std::int64_t frames = a->frames;
+    const bool given = c->count("--frames") > 0;
+    if (given && frames < 1) throw InputError("--frames", std::to_string(frames), "at least 1 frame");
+    if (avail > 0 && a->warmup >= avail)
+      throw InputError("--warmup", std::to_string(a->warmup) + " warm-up frames", "fewer than the " + std::to_string(avail) + " frames the dataset holds");
+    if (!given) frames = avail > 0 ? avail - std::max<std::int64_t>(a->warmup, 0) : 100;
+    else if (avail > 0 && frames + a->warmup > avail)
+      throw InputError("--frames", std::to_string(frames) + (a->warmup ? " frames after " + std::to_string(a->warmup) + " warm-up frames" : " frames"),
+                       "at most the " + std::to_string(avail - std::max<std::int64_t>(a->warmup, 0)) + " frames the dataset holds" +
+                           (a->warmup ? " after the warm-up" : ""));
     SessionOptions so;
     so.exec.model = a->model;
     so.exec.runs = a->runs;
-    so.exec.frames = a->frames;
+    so.exec.frames = frames;
     so.exec.warmup = a->warmup;
     so.exec.depth = a->depth;
     so.exec.progress = !a->quiet;
@@ -116,6 +130,8 @@ void register_run(CLI::App& app) {
     if (a->json)
       print_json(s);
     else {
+      if (!given && avail > 0)
+        std::printf("measured every frame of the dataset: %lld frames a run (--frames N measures fewer)\n", (long long)frames);
       print_brief(s);
       std::printf("results: %s\n", so.out.c_str());
     }

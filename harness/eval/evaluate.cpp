@@ -1,5 +1,7 @@
 #include "harness/eval/evaluate.hpp"
 
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include <filesystem>
@@ -101,46 +103,60 @@ json evaluate(const EvalOptions& opt) {
   return out;
 }
 
+namespace {
+
+// A number of the report, or "n/a" where it is not one (an empty set's mean, 0/0, an alignment
+// without enough pairs): inf, -nan and nulls were printed as if they were results (issue 23).
+std::string num(const json& v, int precision) {
+  if (!v.is_number()) return "n/a";
+  const double d = v.get<double>();
+  return std::isfinite(d) ? fmt::format("{:.{}f}", d, precision) : "n/a";
+}
+
+}  // namespace
+
 std::string format_report(const json& r) {
   std::string s;
   s += fmt::format("ground truth  {} ({}, {} poses)\n", r["ground_truth"]["path"].get<std::string>(), r["ground_truth"]["format"].get<std::string>(),
                    r["ground_truth"]["poses"].get<std::size_t>());
   auto stats = [](const json& e, const char* unit) {
-    return fmt::format("rmse {:.4f} {u}  mean {:.4f}  median {:.4f}  std {:.4f}  min {:.4f}  max {:.4f}  (n = {})", e["rmse"].get<double>(),
-                       e["mean"].get<double>(), e["median"].get<double>(), e["std"].get<double>(), e["min"].get<double>(), e["max"].get<double>(),
-                       e["n"].get<std::size_t>(), fmt::arg("u", unit));
+    const std::size_t n = e.value("n", std::size_t(0));
+    if (n == 0) return std::string("none: no pairs to measure (n = 0)");
+    return fmt::format("rmse {} {u}  mean {}  median {}  std {}  min {}  max {}  (n = {})", num(e["rmse"], 4), num(e["mean"], 4), num(e["median"], 4),
+                       num(e["std"], 4), num(e["min"], 4), num(e["max"], 4), n, fmt::arg("u", unit));
   };
   if (r.contains("estimate")) {
     s += fmt::format("estimate      {} ({}, {} poses)\n", r["estimate"]["path"].get<std::string>(), r["estimate"]["format"].get<std::string>(),
                      r["estimate"]["poses"].get<std::size_t>());
     s += fmt::format("associated    {} pairs by {}\n", r["association"]["pairs"].get<std::size_t>(), r["association"]["method"].get<std::string>());
     const json& al = r["ate"]["alignment"];
-    s += fmt::format("ATE ({}, scale {:.4f})  {}\n", al["mode"].get<std::string>(), al["scale"].get<double>(), stats(r["ate"]["errors_m"], "m"));
+    s += fmt::format("ATE ({}, scale {})  {}\n", al["mode"].get<std::string>(), num(al["scale"], 4), stats(r["ate"]["errors_m"], "m"));
     s += fmt::format("RPE (delta {} {}, TUM order)\n  translation  {}\n  rotation     {}\n", r["rpe"]["delta"].get<double>(),
                      r["rpe"]["unit"].get<std::string>(), stats(r["rpe"]["translation_m"], "m"), stats(r["rpe"]["rotation_deg"], "deg"));
     if (r.contains("kitti")) {
       const json& k = r["kitti"];
       if (k["t_err_percent"].is_null()) {
-        s += fmt::format("KITTI         {} (path {:.1f} m)\n", k["note"].get<std::string>(), k["path_length_m"].get<double>());
+        s += fmt::format("KITTI         {} (path {} m)\n", k["note"].get<std::string>(), num(k["path_length_m"], 1));
       } else {
-        s += fmt::format("KITTI         t_err {:.3f} %  r_err {:.4f} deg/100 m  ({} segments, path {:.1f} m)\n", k["t_err_percent"].get<double>(),
-                         k["r_err_deg_per_100m"].get<double>(), k["segments"].get<std::size_t>(), k["path_length_m"].get<double>());
+        s += fmt::format("KITTI         t_err {} %  r_err {} deg/100 m  ({} segments, path {} m)\n", num(k["t_err_percent"], 3),
+                         num(k["r_err_deg_per_100m"], 4), k["segments"].get<std::size_t>(), num(k["path_length_m"], 1));
         for (const auto& l : k["per_length"])
-          s += fmt::format("  {:5.0f} m  {:4} segments  t_err {:.3f} %  r_err {:.4f} deg/100 m\n", l["length_m"].get<double>(),
-                           l["segments"].get<std::size_t>(), l["t_err_percent"].get<double>(), l["r_err_deg_per_100m"].get<double>());
+          s += fmt::format("  {:>5} m  {:4} segments  t_err {} %  r_err {} deg/100 m\n", num(l["length_m"], 0),
+                           l["segments"].get<std::size_t>(), num(l["t_err_percent"], 3), num(l["r_err_deg_per_100m"], 4));
       }
     }
   }
   if (r.contains("map")) {
     const json& m = r["map"];
-    s += fmt::format("map error ({}, scale {:.4f}, {} nodes)  {}\n", m["alignment"]["mode"].get<std::string>(), m["alignment"]["scale"].get<double>(),
+    s += fmt::format("map error ({}, scale {}, {} nodes)  {}\n", m["alignment"]["mode"].get<std::string>(), num(m["alignment"]["scale"], 4),
                      m["nodes"].get<std::size_t>(), stats(m["errors_m"], "m"));
   }
   if (r.contains("loops")) {
     const json& l = r["loops"];
-    s += fmt::format("loop closures  precision {:.3f} ({} of {} within {} m)  recall {:.3f} ({} of {} revisit frames)\n", l["precision"].get<double>(),
-                     l["true_positives"].get<std::size_t>(), l["detections"].get<std::size_t>(), l["radius_m"].get<double>(), l["recall"].get<double>(),
-                     l["recalled"].get<std::size_t>(), l["revisit_frames"].get<std::size_t>());
+    const std::size_t det = l["detections"].get<std::size_t>(), rev = l["revisit_frames"].get<std::size_t>();
+    s += fmt::format("loop closures  precision {} ({} of {} within {} m)  recall {} ({} of {} revisit frames)\n",
+                     det ? num(l["precision"], 3) : std::string("n/a (no detections)"), l["true_positives"].get<std::size_t>(), det,
+                     l["radius_m"].get<double>(), rev ? num(l["recall"], 3) : std::string("n/a (no revisits)"), l["recalled"].get<std::size_t>(), rev);
   }
   return s;
 }

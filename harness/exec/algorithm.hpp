@@ -21,6 +21,9 @@ struct AlgorithmOptions {
   std::string dataset;  // dataset folder ("" = the algorithm's embedded default, if any)
   std::string compat;   // behaviour variant (e.g. "openratslam")
   json extra = json::object();  // algorithm-specific options
+  // The caller needs only graph() (`graph show`): an algorithm may then do without a dataset and
+  // size its edges for a nominal input, saying so in the graph's name.
+  bool graph_only = false;
 };
 
 class Algorithm {

@@ -111,6 +111,10 @@ std::string valgrind_version(const std::string& valgrind) {
   return out;
 }
 
+// Long enough for valgrind to stop between frames and write its partial dump, which a resumed
+// profile reports (reliability_test: SigintDuringProfileMarksPartialAndResumeProfilesAgain).
+constexpr auto kInterruptGrace = std::chrono::seconds(10);
+
 CallgrindRunResult run_under_callgrind(const CallgrindLaunch& l) {
   CallgrindRunResult r;
   r.argv = {l.valgrind, "--tool=callgrind", "--cache-sim=yes", "--collect-atstart=no", "--combine-dumps=yes",
@@ -125,21 +129,34 @@ CallgrindRunResult run_under_callgrind(const CallgrindLaunch& l) {
   posix_spawn_file_actions_t fa;
   ::posix_spawn_file_actions_init(&fa);
   if (!l.stdout_file.empty()) ::posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, l.stdout_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  int rc = ::posix_spawn(&pid, l.valgrind.c_str(), &fa, nullptr, argv.data(), environ);
+  // Its own process group, so that an interrupt ends valgrind and everything it started.
+  posix_spawnattr_t attr;
+  ::posix_spawnattr_init(&attr);
+  ::posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+  ::posix_spawnattr_setpgroup(&attr, 0);
+  int rc = ::posix_spawn(&pid, l.valgrind.c_str(), &fa, &attr, argv.data(), environ);
+  ::posix_spawnattr_destroy(&attr);
   ::posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw InputError(l.valgrind, std::string("a program that cannot be started (") + std::strerror(rc) + ")", "an executable valgrind");
   // Poll rather than block, so that an interrupt sent to us alone (SIGTERM from a job manager,
   // SIGINT to our pid) is forwarded to the run under valgrind, which then stops between frames
   // and keeps what it completed.
+  // A program that does not stop within kInterruptGrace of the forwarded SIGINT (one that hangs
+  // under valgrind) is killed with its process group (issue 23: the profile never returned).
   int status = 0;
-  bool forwarded = false;
+  bool forwarded = false, killed = false;
+  std::chrono::steady_clock::time_point forwarded_at;
   while (true) {
     const pid_t w = ::waitpid(pid, &status, WNOHANG);
     if (w == pid) break;
     if (w < 0 && errno != EINTR) throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
     if (interrupt_requested() && !forwarded) {
-      ::kill(pid, SIGINT);
+      ::kill(-pid, SIGINT);
       forwarded = true;
+      forwarded_at = std::chrono::steady_clock::now();
+    } else if (forwarded && !killed && std::chrono::steady_clock::now() - forwarded_at > kInterruptGrace) {
+      ::kill(-pid, SIGKILL);
+      killed = true;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }

@@ -61,7 +61,13 @@ bool run_plot(const std::string& script, const json& data, const fs::path& png) 
     return false;
   }
   fs::rename(tmp, png, ec);
-  return !ec;
+  if (ec) {
+    std::fprintf(stderr, "adequa: plot %s could not be moved into place (%s); %s not drawn\n", script.c_str(), ec.message().c_str(), png.c_str());
+    std::error_code ec2;
+    fs::remove(tmp, ec2);
+    return false;
+  }
+  return true;
 }
 
 }  // namespace adequa

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <algorithm>
@@ -209,4 +210,39 @@ TEST(Cli, SameInputSameOutputsAcrossRepeatedRuns) {
   EXPECT_EQ(sums[0]["output_checksum"], sums[2]["output_checksum"]);
   EXPECT_EQ(shapes[0], shapes[2]);
   EXPECT_EQ(shapes[0], shapes[1]);
+}
+
+// Issue 23 item 6: a dataset is measured whole unless --frames says otherwise (and the command says
+// how many), and `graph show --algorithm hoofr` needs no dataset.
+TEST(Cli, RunMeasuresTheWholeDatasetAndGraphShowNeedsNoDataset) {
+  const std::string pano = std::string(ADEQUA_SOURCE_DIR) + "/tests/bad_inputs/files/ok_pano";
+  fs::path out = tmp_root() / "whole";
+  Result r = run_adequa("run --algorithm ratslam --dataset " + pano + " --mode cpu --quiet --no-trace --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("measured every frame of the dataset: 2 frames a run"), std::string::npos) << r.out;
+  EXPECT_EQ(json::parse(adequa::read_text_file(out / "summary.json"))["frames"], 2);
+  Result more = run_adequa("run --algorithm ratslam --dataset " + pano + " --frames 3 --mode cpu --quiet --out " + (tmp_root() / "more").string());
+  EXPECT_EQ(more.code, 2);
+  EXPECT_NE(more.err.find("--frames: found 3 frames, expected at most the 2 frames the dataset holds"), std::string::npos) << more.err;
+  for (const char* alg : {"hoofr", "ratslam"}) {
+    Result g = run_adequa(std::string("graph show --algorithm ") + alg);
+    EXPECT_EQ(g.code, 0) << alg << ": " << g.err;
+    EXPECT_NE(g.out.find("graph "), std::string::npos) << g.out;
+    Result j = run_adequa(std::string("graph show --json --algorithm ") + alg);
+    ASSERT_EQ(j.code, 0) << alg << ": " << j.err;
+    EXPECT_GE(json::parse(j.out)["blocks"].size(), 4u) << alg;
+  }
+}
+
+// Issue 23 item 5: an interrupt during `graph synth` ends it (exit 130) instead of being ignored.
+TEST(Cli, SigintStopsALargeGraphSynth) {
+  fs::path g = tmp_root() / "big.json";
+  std::string cmd = "bash -c '" + std::string(ADEQUA_BINARY) + " graph synth --blocks 100000 --out " + g.string() +
+                    " 2>/dev/null & pid=$!; sleep 1; kill -INT $pid; wait $pid'";
+  const auto t0 = std::chrono::steady_clock::now();
+  int rc = std::system(cmd.c_str());
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, 130);
+  EXPECT_LT(s, 10.0) << "the interrupt was honoured late";
+  EXPECT_FALSE(fs::exists(g));
 }

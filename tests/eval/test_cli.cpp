@@ -104,3 +104,31 @@ TEST(Cli, InfoOnRealKittiSample) {
   EXPECT_EQ(j["right_images"], 1);
   EXPECT_NEAR(j["calibration"]["baseline_m"].get<double>(), 0.5372, 1e-4);
 }
+
+// Issue 23: a plot that fails is a failure (exit 1, no temporary file left), and the report marks
+// what it cannot measure instead of printing 0.0000 with n = 0, inf or -nan as results.
+TEST(Cli, FailedPlotExitsNonZeroAndEmptyStatisticsAreMarked) {
+  fs::path d = scratch("plotfail");
+  fs::create_directories(d);
+  std::ofstream(d / "a.tum") << "0 0 0 0 0 0 0 1\n1 1 0 0 0 0 0 1\n2 2 0 0 0 0 0 1\n";
+  const std::string eval = "eval --gt " + (d / "a.tum").string() + " --est " + (d / "a.tum").string() + " --no-kitti";
+  Result ok = run(eval);
+  ASSERT_EQ(ok.rc, 0) << ok.out;
+  fs::path png = d / "p.png";
+  Result r = run("ADEQUA_PYTHON=/bin/false " + eval + " --plot " + png.string());
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_FALSE(fs::exists(png));
+  for (const auto& e : fs::directory_iterator(d)) EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+  for (const auto& e : fs::directory_iterator(d)) EXPECT_EQ(e.path().filename().string().find(".data.json"), std::string::npos) << e.path();
+  // An RPE delta longer than the trajectory leaves no pairs: said, not printed as zeros.
+  Result empty = run(eval + " --rpe-delta 50");
+  if (empty.rc == 0) {
+    EXPECT_EQ(empty.out.find("(n = 0)  "), std::string::npos) << empty.out;
+    EXPECT_EQ(empty.out.find("nan"), std::string::npos) << empty.out;
+    EXPECT_EQ(empty.out.find("inf"), std::string::npos) << empty.out;
+    EXPECT_NE(empty.out.find("none: no pairs to measure (n = 0)"), std::string::npos) << empty.out;
+  } else {
+    EXPECT_EQ(empty.rc, 2) << empty.out;
+  }
+  fs::remove_all(d);
+}

@@ -3,6 +3,7 @@
 # Run one with scripts/fuzz NAME SECONDS (seed corpus: fuzz/corpus/<name>/).
 set(FUZZ_LIBS_graph adequa_graph)
 set(FUZZ_LIBS_platform adequa_model)
+set(FUZZ_LIBS_json adequa_model)
 set(FUZZ_LIBS_profile adequa_model)
 set(FUZZ_LIBS_mapping adequa_model)
 set(FUZZ_LIBS_callgrind adequa_callgrind)

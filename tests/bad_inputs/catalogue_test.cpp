@@ -2,12 +2,15 @@
 // that reads it, the exit code and the message it must give — and no output file left behind,
 // neither at the --out path nor next to the inputs.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "harness/util/fs.hpp"
 #include "harness/util/json.hpp"
@@ -27,6 +30,39 @@ std::map<std::string, std::uintmax_t> tree(const fs::path& dir) {
     t[e.path().string()] = e.is_regular_file() ? e.file_size() : 0;
   return t;
 }
+// The inputs of the cases with "make": too large, too deep or not a regular file to keep in git.
+void make_input(const std::string& recipe, const fs::path& path) {
+  std::istringstream in(recipe);
+  std::string kind;
+  long long n = 0;
+  in >> kind >> n;
+  fs::remove(path);
+  if (kind == "fifo") {
+    ASSERT_EQ(::mkfifo(path.c_str(), 0600), 0) << path;
+    return;
+  }
+  if (kind == "sparse") {
+    { std::ofstream(path, std::ios::binary) << "{"; }
+    fs::resize_file(path, std::uintmax_t(n));
+    return;
+  }
+  std::ofstream out(path, std::ios::binary);
+  if (kind == "chain-cycle") {
+    out << R"({"format": "adequa.graph/1", "blocks": [)";
+    for (long long i = 0; i < n; ++i) out << (i ? ", " : "") << R"({"id": "B)" << i << R"(", "kinds": ["cpu"]})";
+    out << R"(], "edges": [)";
+    for (long long i = 0; i < n; ++i)
+      out << (i ? ", " : "") << R"({"from": "B)" << i << R"(", "to": "B)" << (i + 1) % n << R"(", "bytes": 8})";
+    out << "]}\n";
+  } else if (kind == "deep-graph" || kind == "deep-platform") {
+    out << (kind == "deep-graph" ? R"({"format": "adequa.graph/1", "blocks": [{"id": "A", "kinds": ["cpu"], "params": {"x": )"
+                                 : R"({"format": "adequa.platform/1", "units": [{"id": "cpu0", "kind": "cpu", "memory": "host", "device": )");
+    out << std::string(std::size_t(n), '[') << std::string(std::size_t(n), ']');
+    out << (kind == "deep-graph" ? R"(}}], "edges": []})" : R"(}], "links": []})") << "\n";
+  } else {
+    FAIL() << "unknown make recipe " << recipe;
+  }
+}
 }  // namespace
 
 TEST(BadInputs, EveryCatalogueEntryExitsWithItsCodeAndMessageAndWritesNothing) {
@@ -41,7 +77,11 @@ TEST(BadInputs, EveryCatalogueEntryExitsWithItsCodeAndMessageAndWritesNothing) {
   std::set<std::string> formats;
   for (const auto& c : cat["cases"]) {
     fs::path file = files / c["file"].get<std::string>();
-    ASSERT_TRUE(fs::exists(file)) << file;
+    if (c.contains("make")) {
+      file = tmp / c["file"].get<std::string>();
+      make_input(c["make"].get<std::string>(), file);
+    }
+    ASSERT_TRUE(fs::exists(fs::symlink_status(file))) << file;
     fs::path out = tmp / ("out" + std::to_string(n++));
     std::string args = c["args"].get<std::string>();
     for (const auto& [key, value] : std::vector<std::pair<std::string, fs::path>>{

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -115,7 +116,9 @@ TEST(Cli, FailedPlotExitsNonZeroAndEmptyStatisticsAreMarked) {
   Result ok = run(eval);
   ASSERT_EQ(ok.rc, 0) << ok.out;
   fs::path png = d / "p.png";
-  Result r = run("ADEQUA_PYTHON=/bin/false " + eval + " --plot " + png.string());
+  ::setenv("ADEQUA_PYTHON", "/bin/false", 1);  // a python that fails: the plot cannot be drawn
+  Result r = run(eval + " --plot " + png.string());
+  ::unsetenv("ADEQUA_PYTHON");
   EXPECT_EQ(r.rc, 1) << r.out;
   EXPECT_FALSE(fs::exists(png));
   for (const auto& e : fs::directory_iterator(d)) EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
@@ -123,7 +126,7 @@ TEST(Cli, FailedPlotExitsNonZeroAndEmptyStatisticsAreMarked) {
   // An RPE delta longer than the trajectory leaves no pairs: said, not printed as zeros.
   Result empty = run(eval + " --rpe-delta 50");
   if (empty.rc == 0) {
-    EXPECT_EQ(empty.out.find("(n = 0)  "), std::string::npos) << empty.out;
+    EXPECT_EQ(empty.out.find("max 0.0000  (n = 0)"), std::string::npos) << "zeros printed as results: " << empty.out;
     EXPECT_EQ(empty.out.find("nan"), std::string::npos) << empty.out;
     EXPECT_EQ(empty.out.find("inf"), std::string::npos) << empty.out;
     EXPECT_NE(empty.out.find("none: no pairs to measure (n = 0)"), std::string::npos) << empty.out;

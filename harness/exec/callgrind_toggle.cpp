@@ -1,7 +1,7 @@
 #include "harness/exec/callgrind_toggle.hpp"
 
 #include <fcntl.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -25,8 +25,6 @@
 #else
 #define ADEQUA_CALLGRIND_REQUESTS 0
 #endif
-
-extern char** environ;
 
 namespace adequa {
 
@@ -125,19 +123,50 @@ CallgrindRunResult run_under_callgrind(const CallgrindLaunch& l) {
   std::vector<char*> argv;
   for (auto& a : r.argv) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
-  pid_t pid = 0;
-  posix_spawn_file_actions_t fa;
-  ::posix_spawn_file_actions_init(&fa);
-  if (!l.stdout_file.empty()) ::posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, l.stdout_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  // Its own process group, so that an interrupt ends valgrind and everything it started.
-  posix_spawnattr_t attr;
-  ::posix_spawnattr_init(&attr);
-  ::posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
-  ::posix_spawnattr_setpgroup(&attr, 0);
-  int rc = ::posix_spawn(&pid, l.valgrind.c_str(), &fa, &attr, argv.data(), environ);
-  ::posix_spawnattr_destroy(&attr);
-  ::posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw InputError(l.valgrind, std::string("a program that cannot be started (") + std::strerror(rc) + ")", "an executable valgrind");
+  // fork and exec rather than posix_spawn: the child gets its own process group (an interrupt
+  // ends valgrind and everything it started) and is killed when adequa dies (PR_SET_PDEATHSIG:
+  // a SIGKILLed `adequa profile` left valgrind running, issue 23). Between fork and exec only
+  // async-signal-safe calls; an exec failure comes back through a close-on-exec pipe.
+  const char* out_path = l.stdout_file.empty() ? nullptr : l.stdout_file.c_str();
+  int err_pipe[2];
+  if (::pipe2(err_pipe, O_CLOEXEC) != 0) throw std::runtime_error(std::string("pipe2: ") + std::strerror(errno));
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    const int e = errno;
+    ::close(err_pipe[0]);
+    ::close(err_pipe[1]);
+    throw std::runtime_error(std::string("fork: ") + std::strerror(e));
+  }
+  if (pid == 0) {
+    ::setpgid(0, 0);
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) ::_exit(127);  // the parent died before prctl
+    int e = 0;
+    if (out_path) {
+      const int fd = ::open(out_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd < 0 || ::dup2(fd, STDOUT_FILENO) < 0) e = errno;
+      if (fd >= 0) ::close(fd);
+    }
+    if (e == 0) {
+      ::execv(l.valgrind.c_str(), argv.data());
+      e = errno;
+    }
+    ssize_t w = ::write(err_pipe[1], &e, sizeof e);
+    (void)w;
+    ::_exit(127);
+  }
+  ::setpgid(pid, pid);  // also here, so that kill(-pid) finds the group whichever runs first
+  ::close(err_pipe[1]);
+  int child_errno = 0;
+  ssize_t n;
+  while ((n = ::read(err_pipe[0], &child_errno, sizeof child_errno)) < 0 && errno == EINTR) {
+  }
+  ::close(err_pipe[0]);
+  if (n > 0) {
+    ::waitpid(pid, nullptr, 0);
+    throw InputError(l.valgrind, std::string("a program that cannot be started (") + std::strerror(child_errno) + ")", "an executable valgrind");
+  }
   // Poll rather than block, so that an interrupt sent to us alone (SIGTERM from a job manager,
   // SIGINT to our pid) is forwarded to the run under valgrind, which then stops between frames
   // and keeps what it completed.

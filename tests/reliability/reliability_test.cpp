@@ -258,6 +258,29 @@ TEST(Interruption, SigintDuringProfileMarksPartialAndResumeProfilesAgain) {
   EXPECT_NE(kept.err.find("kept"), std::string::npos) << kept.err;
 }
 
+// Issue 23: SIGKILL of `adequa profile` left the program under valgrind running. It now runs in its
+// own process group with PR_SET_PDEATHSIG: once adequa is killed, the child is dead within a second
+// (gone, or a zombie waiting for its new parent to reap it).
+TEST(Interruption, SigkillOfProfileTakesTheValgrindChildWithIt) {
+  if (kSanitized) GTEST_SKIP() << "valgrind cannot run an AddressSanitizer/ThreadSanitizer build of adequa";
+  if (std::system("valgrind --version >/dev/null 2>&1") != 0) GTEST_SKIP() << "needs valgrind";
+  fs::path g = tmp_root() / "gk.json", out = tmp_root() / "prof_kill", pidfile = tmp_root() / "child.pid";
+  ASSERT_EQ(run_adequa("graph synth --blocks 3 --seed 2 --max-mflop 1 --max-stream-mib 0.2 --out " + q(g)).code, 0);
+  const std::string cmd = "bash -c \"" + std::string(ADEQUA_BINARY) + " profile --graph " + q(g) + " --frames 1000 --out " + q(out) +
+                          " >/dev/null 2>&1 & pid=\\$!; for i in \\$(seq 1 1200); do c=\\$(pgrep -P \\$pid | head -n 1); [ -n \\\"\\$c\\\" ] && break; sleep 0.05; done; "
+                          "sleep 1; echo \\$c > " + q(pidfile) + "; kill -KILL \\$pid; wait \\$pid; sleep 1\"";
+  const int rc = std::system(cmd.c_str());
+  (void)rc;  // adequa's own status is the SIGKILL
+  std::string child = adequa::read_text_file(pidfile);
+  while (!child.empty() && (child.back() == '\n' || child.back() == ' ')) child.pop_back();
+  ASSERT_FALSE(child.empty()) << "no child under valgrind was seen";
+  std::ifstream stat("/proc/" + child + "/stat");
+  std::string pid_s, comm, state;
+  if (stat >> pid_s >> comm >> state) {
+    EXPECT_EQ(state, "Z") << "the child " << child << " (" << comm << ") still runs after adequa was killed";
+  }
+}
+
 namespace {
 
 // A JSON value with everything that measures time (or names the machine) taken out.

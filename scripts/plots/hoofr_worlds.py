@@ -27,7 +27,7 @@ def main(png_path, tables):
         ("KITTI t_err (%)", lambda w: w["corrected"]["kitti_t_err_percent"], 1.0, True),
         ("ATE (% of path)", lambda w: w["corrected"]["ate_percent_of_path"], 0.5, True),
         ("loop closures", None, None, False),
-        ("ms per frame", lambda w: w["ms_per_frame"], 33.0, False),
+        ("wall ms per frame\n(as run: loaded times\nin the checked-in run)", lambda w: w["ms_per_frame"], 33.0, False),
     ]
     markers = ["o", "s", "^", "D"]
     width = 0.8 / max(1, len(runs))

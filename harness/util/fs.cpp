@@ -11,7 +11,6 @@
 #include <fmt/format.h>
 
 #include "harness/util/error.hpp"
-#include "harness/util/signal.hpp"
 
 namespace adequa {
 namespace fs = std::filesystem;
@@ -34,8 +33,9 @@ std::string read_text_file(const fs::path& path, std::uintmax_t max_bytes) {
   std::string out;
   if (!ec) out.reserve(std::size_t(size));
   char buf[1 << 16];
+  // No interrupt check here: a regular file of bounded size is read in well under a second, and
+  // after SIGINT the report is still written from the completed runs, which reads their files.
   for (;;) {
-    check_interrupt();
     const std::size_t n = std::fread(buf, 1, sizeof buf, f.get());
     if (n == 0) break;
     if (out.size() + n > max_bytes)  // the file grew while it was read

@@ -798,3 +798,26 @@ TEST(ReportCommand, ResumeRedoesAStepWhoseInputsChanged) {
   EXPECT_EQ(same.err.find("redone from the start"), std::string::npos) << same.err;
   EXPECT_EQ(cpu_step(2)["action"], "reused") << cpu_step(2).dump();
 }
+
+// Issue 17, item 7: the README's headline tables are the checked-in reference results' own
+// tables/headline.md, pasted between `<!-- headline: FOLDER -->` and `<!-- /headline -->`, never
+// typed by hand: this fails when a reference folder is regenerated and the README is not.
+TEST(Readme, HeadlineBlocksAreTheReferenceResults) {
+  const fs::path root = ADEQUA_SOURCE_DIR;
+  const std::string readme = adequa::read_text_file(root / "README.md");
+  const std::string open = "<!-- headline: ", close = "<!-- /headline -->";
+  int blocks = 0;
+  for (std::size_t at = readme.find(open); at != std::string::npos; at = readme.find(open, at + 1)) {
+    const std::size_t name_end = readme.find(" -->", at);
+    ASSERT_NE(name_end, std::string::npos);
+    const std::string folder = readme.substr(at + open.size(), name_end - at - open.size());
+    const std::size_t body = readme.find('\n', name_end) + 1, end = readme.find(close, body);
+    ASSERT_NE(end, std::string::npos) << "no " << close << " after the block of " << folder;
+    const fs::path file = root / folder / "tables" / "headline.md";
+    ASSERT_TRUE(fs::exists(file)) << file;
+    EXPECT_EQ(readme.substr(body, end - body), adequa::read_text_file(file))
+        << "README.md's headline block of " << folder << " differs from " << file << ": paste the file";
+    ++blocks;
+  }
+  EXPECT_GE(blocks, 1) << "README.md quotes no reference folder's headline";
+}
